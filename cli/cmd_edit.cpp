@@ -1,0 +1,83 @@
+// skl edit NAME [--file FILE]: a new revision of a skill by hand ($EDITOR when no file). During a
+// merge, editing a conflicting skill records its resolution.
+#include <filesystem>
+
+#include "cli/commands.h"
+#include "cli/common.h"
+#include "engine/merge.h"
+#include "engine/skills.h"
+
+namespace skl::cli {
+namespace {
+
+struct EditOptions {
+  std::string name, file, message;
+  bool json = false;
+};
+
+int run_edit(const EditOptions& o) {
+  auto repo = open_repo();
+  if (!repo) return report(repo.error());
+  if (auto st = format::check_skill_name(o.name); !st) return report(st.error());
+  bool merging = engine::merge_state(*repo).in_progress;
+  // The version this edit starts from: if another operation changes the skill before we commit,
+  // the edit is refused instead of silently overwriting it.
+  std::optional<std::string> expected;
+  std::string initial;
+  if (merging) {
+    auto t = engine::conflict_text(*repo, o.name);
+    if (!t) return report(t.error());
+    initial = *t;
+  } else {
+    auto cur = engine::resolve_skill(*repo, {o.name, ""});
+    if (!cur) return report(cur.error());
+    expected = cur->source;
+    initial = cur->source;
+  }
+  std::string source;
+  std::string kept;
+  if (!o.file.empty()) {
+    auto t = read_input_file(o.file);
+    if (!t) return report(t.error());
+    source = *t;
+  } else {
+    std::string dir = repo->git_dir() + "skl/edit/" + o.name + "/";
+    auto t = edit_in_editor(initial, ".py", dir);
+    if (!t) return report(t.error());
+    source = *t;
+    kept = dir + "EDIT.py";
+    if (source == initial) {
+      note("nothing changed; no new revision of '" + o.name + "'");
+      return 0;
+    }
+  }
+  auto r = engine::edit_skill(*repo, o.name, source, o.message, expected);
+  if (!r) {
+    Error e = r.error();
+    if (!kept.empty()) e.hint += (e.hint.empty() ? "" : "; ") + std::string("your text is kept in ") + kept;
+    return report(e);
+  }
+  print_warnings(*repo);
+  if (!kept.empty()) std::filesystem::remove(kept);
+  if (merging) {
+    out("resolved " + o.name + "\n");
+    note("when every conflict is resolved, run 'skl merge --continue'");
+    return 0;
+  }
+  if (o.json) out("{\"commit\": \"" + r->commit + "\", \"subject\": \"" + json_escape(r->subject) + "\"}\n");
+  else out("[" + short_oid(r->commit, 7) + "] " + r->subject + "\n");
+  return 0;
+}
+
+}  // namespace
+
+void setup_edit(CLI::App& app) {
+  auto o = std::make_shared<EditOptions>();
+  auto* cmd = add_command(app, "edit", "Write a new revision of a skill by hand", o, run_edit);
+  cmd->add_option("NAME", o->name, "Skill to edit")->required();
+  cmd->add_option("--file", o->file, "Take the new source from FILE ('-' = stdin) instead of $EDITOR")->type_name("FILE");
+  cmd->add_option("-m,--message", o->message, "What changed and why (the commit body)")->type_name("TEXT");
+  cmd->add_flag("--json", o->json, "Print the new commit as JSON");
+}
+
+}  // namespace skl::cli

@@ -1,0 +1,42 @@
+// The registration list of subcommands: one cli/cmd_<name>.cpp each (see cli/README.md).
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+namespace skl::cli {
+
+void setup_init(CLI::App& app);
+void setup_status(CLI::App& app);
+void setup_propose(CLI::App& app);
+void setup_edit(CLI::App& app);
+void setup_mv(CLI::App& app);
+void setup_rm(CLI::App& app);
+void setup_log(CLI::App& app);
+void setup_show(CLI::App& app);
+void setup_diff(CLI::App& app);
+void setup_revert(CLI::App& app);
+void setup_branch(CLI::App& app);
+void setup_switch(CLI::App& app);
+void setup_merge(CLI::App& app);
+void setup_clone(CLI::App& app);
+void setup_remote(CLI::App& app);
+void setup_fetch(CLI::App& app);
+void setup_pull(CLI::App& app);
+void setup_push(CLI::App& app);
+void setup_op(CLI::App& app);
+void setup_undo(CLI::App& app);
+void setup_redo(CLI::App& app);
+void setup_index(CLI::App& app);
+void setup_fsck(CLI::App& app);
+
+#ifndef SKL_REMOTE_SETUPS
+#define SKL_REMOTE_SETUPS setup_clone, setup_remote, setup_fetch, setup_pull, setup_push,
+#endif
+// In the order `skl --help` lists them.
+inline void setup_all(CLI::App& app) {
+  for (auto* setup : {setup_init, setup_status, setup_propose, setup_edit, setup_mv, setup_rm, setup_log, setup_show,
+                      setup_diff, setup_revert, setup_branch, setup_switch, setup_merge, SKL_REMOTE_SETUPS setup_op, setup_undo, setup_redo, setup_index, setup_fsck})
+    setup(app);
+}
+
+}  // namespace skl::cli

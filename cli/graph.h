@@ -1,0 +1,26 @@
+// Text graph of commits for `skl log --graph`, drawn in lanes as `git log --graph` does.
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace skl::cli {
+
+struct GraphNode {
+  std::string oid;
+  std::vector<std::string> parents;
+};
+
+// Incremental: call next() once per commit, newest first. It returns the prefix for the commit's
+// own line and fills `after` with connector lines to print after it ("|\", "|/").
+class GraphDrawer {
+ public:
+  std::string next(const GraphNode& node, std::vector<std::string>& after);
+  // Prefix for continuation lines (body text) of the last commit.
+  std::string padding() const;
+
+ private:
+  std::vector<std::string> m_lanes;  // oid each lane waits for
+};
+
+}  // namespace skl::cli

@@ -1,0 +1,717 @@
+#include "engine/index.h"
+
+#include <sqlite3.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <map>
+#include <set>
+#include <sstream>
+#include <unordered_map>
+
+#include "engine/repo_impl.h"
+
+namespace skl::engine {
+namespace fs = std::filesystem;
+namespace {
+
+constexpr int k_schema_version = 3;
+
+bool indexed_ref(const std::string& name) {
+  return name.rfind("refs/heads/", 0) == 0 || name.rfind("refs/remotes/", 0) == 0 ||
+         name.rfind("refs/skl/sessions/", 0) == 0;
+}
+bool reach_ref(const std::string& name) { return name.rfind("refs/heads/", 0) == 0; }
+
+struct SqliteError : Fatal {
+  int code;
+  SqliteError(int c, const std::string& m) : Fatal(m), code(c) {}
+};
+
+void exec(sqlite3* db, const char* sql) {
+  char* err = nullptr;
+  int rc = sqlite3_exec(db, sql, nullptr, nullptr, &err);
+  if (rc != SQLITE_OK) {
+    std::string m = err ? err : sqlite3_errstr(rc);
+    sqlite3_free(err);
+    throw SqliteError(rc, "index: " + m);
+  }
+}
+
+class Stmt {
+ public:
+  Stmt(sqlite3* db, const char* sql) : m_db(db) {
+    int rc = sqlite3_prepare_v2(db, sql, -1, &m_s, nullptr);
+    if (rc != SQLITE_OK) throw SqliteError(rc, std::string("index: ") + sqlite3_errmsg(db));
+  }
+  ~Stmt() { sqlite3_finalize(m_s); }
+  Stmt(const Stmt&) = delete;
+  Stmt& operator=(const Stmt&) = delete;
+
+  Stmt& bind(int i, const std::string& v) {
+    sqlite3_bind_text(m_s, i, v.data(), static_cast<int>(v.size()), SQLITE_TRANSIENT);
+    return *this;
+  }
+  Stmt& bind(int i, int64_t v) {
+    sqlite3_bind_int64(m_s, i, v);
+    return *this;
+  }
+  bool step() {
+    int rc = sqlite3_step(m_s);
+    if (rc == SQLITE_ROW) return true;
+    if (rc == SQLITE_DONE) return false;
+    throw SqliteError(rc, std::string("index: ") + sqlite3_errmsg(m_db));
+  }
+  void run() {
+    step();
+    reset();
+  }
+  void reset() {
+    sqlite3_reset(m_s);
+    sqlite3_clear_bindings(m_s);
+  }
+  std::string text(int col) const {
+    auto* p = reinterpret_cast<const char*>(sqlite3_column_text(m_s, col));
+    return p ? std::string(p, static_cast<size_t>(sqlite3_column_bytes(m_s, col))) : std::string();
+  }
+  int64_t integer(int col) const { return sqlite3_column_int64(m_s, col); }
+
+ private:
+  sqlite3* m_db;
+  sqlite3_stmt* m_s = nullptr;
+};
+
+std::vector<std::string> split(const std::string& s, char sep) {
+  std::vector<std::string> out;
+  if (s.empty()) return out;
+  std::string cur;
+  for (char c : s) {
+    if (c == sep) {
+      out.push_back(cur);
+      cur.clear();
+    } else {
+      cur.push_back(c);
+    }
+  }
+  out.push_back(cur);
+  return out;
+}
+
+std::string join(const std::vector<std::string>& v, char sep) {
+  std::string out;
+  for (size_t i = 0; i < v.size(); ++i) {
+    if (i) out.push_back(sep);
+    out += v[i];
+  }
+  return out;
+}
+
+// Versions count the events that produce a new implementation of a skill (issue 2: "@3 = the
+// third accepted-or-edited version"); a commit without an Skl-Event is a hand edit with plain git.
+constexpr const char* k_version_events = "('accept','edit','revert','merge','import','')";
+
+struct SkillEntryPair {
+  std::optional<git_oid> py, json;
+};
+
+std::map<std::string, SkillEntryPair> skill_entries(git_repository* repo, const std::optional<git_oid>& sub) {
+  std::map<std::string, SkillEntryPair> out;
+  if (!sub) return out;
+  git::Tree t = git::lookup_tree(repo, *sub);
+  size_t n = git_tree_entrycount(t.get());
+  for (size_t i = 0; i < n; ++i) {
+    const git_tree_entry* e = git_tree_entry_byindex(t.get(), i);
+    if (git_tree_entry_type(e) != GIT_OBJECT_BLOB) continue;
+    std::string name = git_tree_entry_name(e);
+    if (name.size() > 3 && name.compare(name.size() - 3, 3, ".py") == 0)
+      out[name.substr(0, name.size() - 3)].py = *git_tree_entry_id(e);
+    else if (name.size() > 5 && name.compare(name.size() - 5, 5, ".json") == 0)
+      out[name.substr(0, name.size() - 5)].json = *git_tree_entry_id(e);
+  }
+  return out;
+}
+
+std::string skill_id_of(git_repository* repo, const std::optional<git_oid>& json_blob) {
+  if (!json_blob) return {};
+  auto j = format::Json::parse(git::read_blob(repo, *json_blob), nullptr, false);
+  if (j.is_discarded() || !j.is_object()) return {};
+  auto it = j.find("id");
+  if (it == j.end() || !it->is_string()) return {};
+  std::string id = it->get<std::string>();
+  return format::is_skill_id(id) ? id : std::string();
+}
+
+bool same(const std::optional<git_oid>& a, const std::optional<git_oid>& b) {
+  if (!a || !b) return !a && !b;
+  return git_oid_equal(&*a, &*b);
+}
+
+struct Touch {
+  std::string skill_id, name, old_name, change, source;
+  bool source_changed = false;
+};
+
+// What a commit did to skills/ relative to its first parent, by stable id.
+std::vector<Touch> touches_between(git_repository* repo, const std::optional<git_oid>& parent_sub,
+                                   const std::optional<git_oid>& sub) {
+  std::vector<Touch> out;
+  if (same(parent_sub, sub)) return out;
+  auto before = skill_entries(repo, parent_sub);
+  auto after = skill_entries(repo, sub);
+  std::set<std::string> stems;
+  for (const auto& [k, v] : before) stems.insert(k);
+  for (const auto& [k, v] : after) stems.insert(k);
+  struct Side {
+    std::string stem, id;
+    std::optional<git_oid> py;
+  };
+  std::vector<Side> removed, added;  // stems whose id left or arrived
+  for (const auto& stem : stems) {
+    auto b = before.find(stem);
+    auto a = after.find(stem);
+    if (b != before.end() && a != after.end() && same(b->second.py, a->second.py) && same(b->second.json, a->second.json))
+      continue;
+    std::string id_b = b == before.end() ? "" : skill_id_of(repo, b->second.json);
+    std::string id_a = a == after.end() ? "" : skill_id_of(repo, a->second.json);
+    if (!id_b.empty() && id_b == id_a) {
+      bool changed = !same(b->second.py, a->second.py);
+      out.push_back({id_a, stem, "", changed ? "modified" : "meta", a->second.py ? git::hex(*a->second.py) : "", changed});
+      continue;
+    }
+    if (!id_b.empty()) removed.push_back({stem, id_b, b->second.py});
+    if (!id_a.empty()) added.push_back({stem, id_a, a->second.py});
+  }
+  for (const auto& a : added) {
+    auto r = std::find_if(removed.begin(), removed.end(), [&](const Side& s) { return s.id == a.id; });
+    if (r != removed.end()) {
+      bool changed = !same(r->py, a.py);
+      out.push_back({a.id, a.stem, r->stem, "renamed", a.py ? git::hex(*a.py) : "", changed});
+      removed.erase(r);
+    } else {
+      out.push_back({a.id, a.stem, "", "added", a.py ? git::hex(*a.py) : "", true});
+    }
+  }
+  for (const auto& r : removed) out.push_back({r.id, r.stem, "", "removed", "", true});
+  return out;
+}
+
+}  // namespace
+
+std::vector<std::string> called_names(const std::string& src) {
+  std::set<std::string> names;
+  size_t i = 0, n = src.size();
+  auto ident_start = [](char c) { return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || c == '_'; };
+  auto ident_char = [&](char c) { return ident_start(c) || (c >= '0' && c <= '9'); };
+  char prev_sig = 0;  // last non-space character before the identifier ('.' = attribute access)
+  while (i < n) {
+    char c = src[i];
+    if (c == '#') {
+      while (i < n && src[i] != '\n') ++i;
+    } else if (c == '"' || c == '\'') {
+      bool triple = i + 2 < n && src[i + 1] == c && src[i + 2] == c;
+      size_t q = triple ? 3 : 1;
+      i += q;
+      while (i < n) {
+        if (src[i] == '\\') {
+          i += 2;
+          continue;
+        }
+        if (triple ? (i + 2 < n && src[i] == c && src[i + 1] == c && src[i + 2] == c) : src[i] == c) {
+          i += q;
+          break;
+        }
+        if (!triple && src[i] == '\n') break;
+        ++i;
+      }
+      prev_sig = c;
+    } else if (ident_start(c)) {
+      size_t s = i;
+      while (i < n && ident_char(src[i])) ++i;
+      std::string word = src.substr(s, i - s);
+      size_t j = i;
+      while (j < n && (src[j] == ' ' || src[j] == '\t')) ++j;
+      if (j < n && src[j] == '(' && prev_sig != '.' && word != "def" && word != "class") names.insert(word);
+      prev_sig = word == "def" ? 'd' : 'w';
+      if (word == "def") {
+        // Skip the defined name: a def is not a call.
+        while (i < n && (src[i] == ' ' || src[i] == '\t')) ++i;
+        while (i < n && ident_char(src[i])) ++i;
+      }
+    } else {
+      if (c != ' ' && c != '\t') prev_sig = c;
+      ++i;
+    }
+  }
+  return {names.begin(), names.end()};
+}
+
+Index::Index(RepoImpl& repo) : m_repo(repo), m_path(repo.skl_dir + "index.db") {}
+Index::Index(RepoImpl& repo, std::string path) : m_repo(repo), m_path(std::move(path)) {}
+
+Index::~Index() { close(); }
+
+void Index::close() {
+  if (m_db) sqlite3_close(m_db);
+  m_db = nullptr;
+}
+
+void Index::create_schema() {
+  exec(m_db, R"sql(
+    CREATE TABLE IF NOT EXISTS commits(
+      id INTEGER PRIMARY KEY, oid TEXT NOT NULL UNIQUE, parents TEXT NOT NULL, author TEXT NOT NULL,
+      email TEXT NOT NULL, time INTEGER NOT NULL, tz INTEGER NOT NULL, subject TEXT NOT NULL,
+      body TEXT NOT NULL, trailers TEXT NOT NULL, event TEXT NOT NULL, skills TEXT NOT NULL);
+    CREATE TABLE IF NOT EXISTS touches(
+      skill_id TEXT NOT NULL, commit_id INTEGER NOT NULL, name TEXT NOT NULL, old_name TEXT NOT NULL,
+      change TEXT NOT NULL, source TEXT NOT NULL, source_changed INTEGER NOT NULL,
+      PRIMARY KEY(skill_id, commit_id)) WITHOUT ROWID;
+    CREATE INDEX IF NOT EXISTS touches_by_name ON touches(name);
+    CREATE TABLE IF NOT EXISTS refs(name TEXT PRIMARY KEY, oid TEXT NOT NULL, length INTEGER NOT NULL,
+      skills_tree TEXT NOT NULL, tasks_tree TEXT NOT NULL) WITHOUT ROWID;
+    CREATE TABLE IF NOT EXISTS reach(ref TEXT NOT NULL, pos INTEGER NOT NULL, commit_id INTEGER NOT NULL,
+      PRIMARY KEY(ref, pos)) WITHOUT ROWID;
+    CREATE UNIQUE INDEX IF NOT EXISTS reach_by_commit ON reach(ref, commit_id);
+    CREATE TABLE IF NOT EXISTS skills(ref TEXT NOT NULL, id TEXT NOT NULL, name TEXT NOT NULL,
+      status TEXT NOT NULL, description TEXT NOT NULL, source TEXT NOT NULL, PRIMARY KEY(ref, id)) WITHOUT ROWID;
+    CREATE TABLE IF NOT EXISTS deps(ref TEXT NOT NULL, skill_id TEXT NOT NULL, calls TEXT NOT NULL,
+      PRIMARY KEY(ref, skill_id, calls)) WITHOUT ROWID;
+    CREATE TABLE IF NOT EXISTS tasks(ref TEXT NOT NULL, id TEXT NOT NULL, skill_id TEXT NOT NULL,
+      instruction TEXT NOT NULL, PRIMARY KEY(ref, id)) WITHOUT ROWID;
+  )sql");
+  exec(m_db, ("PRAGMA user_version = " + std::to_string(k_schema_version)).c_str());
+}
+
+void Index::open_or_create() {
+  if (m_db) return;
+  int rc = sqlite3_open_v2(m_path.c_str(), &m_db, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX,
+                           nullptr);
+  if (rc != SQLITE_OK) {
+    std::string m = m_db ? sqlite3_errmsg(m_db) : sqlite3_errstr(rc);
+    close();
+    throw SqliteError(rc, "index: cannot open " + m_path + ": " + m);
+  }
+  sqlite3_busy_timeout(m_db, 30000);
+  // Reading the schema version is the first read of the file: garbage bytes fail here.
+  int64_t version = 0;
+  {
+    Stmt v(m_db, "PRAGMA user_version");
+    v.step();
+    version = v.integer(0);
+  }
+  if (version != 0 && version != k_schema_version)
+    throw SqliteError(SQLITE_SCHEMA, "index: schema version " + std::to_string(version) + ", expected " +
+                                         std::to_string(k_schema_version));
+  exec(m_db, "PRAGMA journal_mode=WAL; PRAGMA synchronous=NORMAL;");
+  if (version == 0) create_schema();
+}
+
+void Index::rebuild() {
+  close();
+  std::error_code ec;
+  for (const char* suffix : {"", "-wal", "-shm", "-journal"}) fs::remove(m_path + suffix, ec);
+  open_or_create();
+  update();
+}
+
+void Index::update() {
+  try {
+    open_or_create();
+    std::map<std::string, std::string> current;
+    for (const auto& [name, oid] : m_repo.read_view().refs)
+      if (indexed_ref(name)) current[name] = oid;
+    std::map<std::string, std::string> indexed;
+    {
+      Stmt s(m_db, "SELECT name, oid FROM refs");
+      while (s.step()) indexed[s.text(0)] = s.text(1);
+    }
+    if (current == indexed) return;
+
+    exec(m_db, "BEGIN IMMEDIATE");
+    try {
+      // Another process may have caught up while we waited for the write lock.
+      indexed.clear();
+      {
+        Stmt s(m_db, "SELECT name, oid FROM refs");
+        while (s.step()) indexed[s.text(0)] = s.text(1);
+      }
+      std::vector<std::string> tips, hide;
+      for (const auto& [name, oid] : current)
+        if (!indexed.count(name) || indexed[name] != oid) tips.push_back(oid);
+      for (const auto& [name, oid] : indexed) hide.push_back(oid);
+      index_commits(tips, hide);
+      for (const auto& [name, oid] : indexed)
+        if (!current.count(name)) drop_ref(name);
+      for (const auto& [name, oid] : current) {
+        auto it = indexed.find(name);
+        std::string old = it == indexed.end() ? "" : it->second;
+        if (old == oid) continue;
+        if (it == indexed.end()) {
+          Stmt ins(m_db, "INSERT INTO refs(name, oid, length, skills_tree, tasks_tree) VALUES(?1, ?2, 0, '', '')");
+          ins.bind(1, name).bind(2, oid).run();
+        }
+        if (reach_ref(name)) update_reach(name, old, oid);
+        Stmt up(m_db, "UPDATE refs SET oid = ?2 WHERE name = ?1");
+        up.bind(1, name).bind(2, oid).run();
+        if (reach_ref(name)) update_tip_state(name, oid);
+      }
+      exec(m_db, "COMMIT");
+    } catch (...) {
+      sqlite3_exec(m_db, "ROLLBACK", nullptr, nullptr, nullptr);
+      throw;
+    }
+  } catch (const SqliteError& e) {
+    if (e.code == SQLITE_BUSY || e.code == SQLITE_LOCKED) throw;
+    // The index is a projection: when it cannot be read it is rebuilt, and nothing is lost.
+    m_repo.warn(std::string("the index was unreadable (") + e.what() + "); it was rebuilt from history");
+    close();
+    std::error_code ec;
+    for (const char* suffix : {"", "-wal", "-shm", "-journal"}) fs::remove(m_path + suffix, ec);
+    open_or_create();
+    update();
+  }
+}
+
+void Index::index_commits(const std::vector<std::string>& tips, const std::vector<std::string>& hide) {
+  if (tips.empty()) return;
+  git_repository* repo = m_repo.raw();
+  git_revwalk* raw = nullptr;
+  git::check(git_revwalk_new(&raw, repo), "walking history");
+  git::Revwalk walk(raw);
+  git_revwalk_sorting(walk.get(), GIT_SORT_TOPOLOGICAL | GIT_SORT_REVERSE);
+  for (const auto& t : tips) {
+    auto id = git::parse_oid(t);
+    if (id) git::check(git_revwalk_push(walk.get(), &*id), "walking history from " + t);
+  }
+  for (const auto& h : hide) {
+    auto id = git::parse_oid(h);
+    if (id) git_revwalk_hide(walk.get(), &*id);  // a vanished old tip just hides nothing
+  }
+
+  Stmt exists(m_db, "SELECT 1 FROM commits WHERE oid = ?1");
+  Stmt ins(m_db,
+           "INSERT INTO commits(oid, parents, author, email, time, tz, subject, body, trailers, event, skills) "
+           "VALUES(?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11)");
+  Stmt touch(m_db,
+             "INSERT OR REPLACE INTO touches(skill_id, commit_id, name, old_name, change, source, source_changed) "
+             "VALUES(?1, ?2, ?3, ?4, ?5, ?6, ?7)");
+  // skills/ subtree of commits seen in this walk, so a parent's tree is read once.
+  std::unordered_map<std::string, std::optional<git_oid>> skills_sub;
+  auto sub_of = [&](const git_oid& id) -> std::optional<git_oid> {
+    std::string h = git::hex(id);
+    auto it = skills_sub.find(h);
+    if (it != skills_sub.end()) return it->second;
+    git::Commit c = git::lookup_commit(repo, id);
+    git::Tree t = git::commit_tree(c.get());
+    return git::subtree_id(t.get(), "skills");
+  };
+
+  git_oid id;
+  while (git_revwalk_next(&id, walk.get()) == 0) {
+    std::string h = git::hex(id);
+    exists.bind(1, h);
+    bool known = exists.step();
+    exists.reset();
+    git::Commit c = git::lookup_commit(repo, id);
+    git::Tree t = git::commit_tree(c.get());
+    auto sub = git::subtree_id(t.get(), "skills");
+    skills_sub[h] = sub;
+    if (known) continue;
+
+    std::vector<std::string> parents;
+    for (unsigned i = 0; i < git_commit_parentcount(c.get()); ++i) parents.push_back(git::hex(*git_commit_parent_id(c.get(), i)));
+    std::optional<git_oid> parent_sub;
+    if (!parents.empty()) parent_sub = sub_of(*git_commit_parent_id(c.get(), 0));
+    auto touches = touches_between(repo, parent_sub, sub);
+
+    const git_signature* a = git_commit_author(c.get());
+    format::CommitMessage m = format::parse_message(git_commit_message(c.get()));
+    std::string trailers;
+    for (const auto& [k, v] : m.trailers) trailers += k + ": " + v + "\n";
+    std::vector<std::string> names;
+    for (const auto& tch : touches) names.push_back(tch.name);
+    ins.bind(1, h)
+        .bind(2, join(parents, ' '))
+        .bind(3, std::string(a->name ? a->name : ""))
+        .bind(4, std::string(a->email ? a->email : ""))
+        .bind(5, static_cast<int64_t>(git_commit_time(c.get())))
+        .bind(6, static_cast<int64_t>(git_commit_time_offset(c.get())))
+        .bind(7, m.subject)
+        .bind(8, m.body)
+        .bind(9, trailers)
+        .bind(10, m.trailer(format::k_trailer_event))
+        .bind(11, join(names, ','));
+    ins.run();
+    int64_t rowid = sqlite3_last_insert_rowid(m_db);
+    for (const auto& tch : touches) {
+      touch.bind(1, tch.skill_id)
+          .bind(2, rowid)
+          .bind(3, tch.name)
+          .bind(4, tch.old_name)
+          .bind(5, tch.change)
+          .bind(6, tch.source)
+          .bind(7, static_cast<int64_t>(tch.source_changed));
+      touch.run();
+    }
+  }
+}
+
+void Index::update_reach(const std::string& ref, const std::string& old_tip, const std::string& new_tip) {
+  git_repository* repo = m_repo.raw();
+  auto new_id = git::parse_oid(new_tip);
+  auto old_id = git::parse_oid(old_tip);
+  bool append = false;
+  if (old_id && new_id) {
+    git_object* o = nullptr;
+    if (git_object_lookup(&o, repo, &*old_id, GIT_OBJECT_COMMIT) == 0) {
+      git_object_free(o);
+      append = git_graph_descendant_of(repo, &*new_id, &*old_id) == 1;
+    }
+  }
+  int64_t pos = 0;
+  if (append) {
+    Stmt len(m_db, "SELECT length FROM refs WHERE name = ?1");
+    len.bind(1, ref);
+    if (len.step()) pos = len.integer(0);
+  } else {
+    Stmt del(m_db, "DELETE FROM reach WHERE ref = ?1");
+    del.bind(1, ref).run();
+  }
+  git_revwalk* raw = nullptr;
+  git::check(git_revwalk_new(&raw, repo), "walking history");
+  git::Revwalk walk(raw);
+  git_revwalk_sorting(walk.get(), GIT_SORT_TOPOLOGICAL | GIT_SORT_REVERSE);
+  git::check(git_revwalk_push(walk.get(), &*new_id), "walking history of " + ref);
+  if (append) git_revwalk_hide(walk.get(), &*old_id);
+  Stmt find(m_db, "SELECT id FROM commits WHERE oid = ?1");
+  Stmt ins(m_db, "INSERT INTO reach(ref, pos, commit_id) VALUES(?1, ?2, ?3)");
+  git_oid id;
+  while (git_revwalk_next(&id, walk.get()) == 0) {
+    find.bind(1, git::hex(id));
+    if (!find.step()) throw Fatal("index: commit " + git::hex(id) + " of " + ref + " was not indexed");
+    int64_t cid = find.integer(0);
+    find.reset();
+    ins.bind(1, ref).bind(2, pos++).bind(3, cid);
+    ins.run();
+  }
+  Stmt up(m_db, "UPDATE refs SET length = ?2 WHERE name = ?1");
+  up.bind(1, ref).bind(2, pos).run();
+}
+
+void Index::update_tip_state(const std::string& ref, const std::string& tip) {
+  git_repository* repo = m_repo.raw();
+  git::Commit c = git::lookup_commit(repo, *git::parse_oid(tip));
+  git::Tree t = git::commit_tree(c.get());
+  auto skills_sub = git::subtree_id(t.get(), "skills");
+  auto tasks_sub = git::subtree_id(t.get(), "tasks");
+  std::string skills_tree = skills_sub ? git::hex(*skills_sub) : "";
+  std::string tasks_tree = tasks_sub ? git::hex(*tasks_sub) : "";
+  std::string old_skills, old_tasks;
+  {
+    Stmt s(m_db, "SELECT skills_tree, tasks_tree FROM refs WHERE name = ?1");
+    s.bind(1, ref);
+    if (s.step()) {
+      old_skills = s.text(0);
+      old_tasks = s.text(1);
+    }
+  }
+  if (old_skills != skills_tree || skills_tree.empty()) {
+    Stmt del(m_db, "DELETE FROM skills WHERE ref = ?1");
+    del.bind(1, ref).run();
+    Stmt deld(m_db, "DELETE FROM deps WHERE ref = ?1");
+    deld.bind(1, ref).run();
+    TreeSkills skills = m_repo.read_skills(t.get());
+    Stmt ins(m_db, "INSERT INTO skills(ref, id, name, status, description, source) VALUES(?1, ?2, ?3, ?4, ?5, ?6)");
+    Stmt dep(m_db, "INSERT OR IGNORE INTO deps(ref, skill_id, calls) VALUES(?1, ?2, ?3)");
+    for (const auto& s : skills.skills) {
+      ins.bind(1, ref)
+          .bind(2, s.meta.id)
+          .bind(3, s.meta.name)
+          .bind(4, std::string(format::to_string(s.meta.status)))
+          .bind(5, s.meta.description)
+          .bind(6, git::hex(s.source_blob));
+      ins.run();
+      for (const auto& called : called_names(s.source)) {
+        const SkillFile* other = skills.by_name(called);
+        if (other && other->meta.id != s.meta.id) {
+          dep.bind(1, ref).bind(2, s.meta.id).bind(3, other->meta.id);
+          dep.run();
+        }
+      }
+    }
+  }
+  if (old_tasks != tasks_tree || tasks_tree.empty()) {
+    Stmt del(m_db, "DELETE FROM tasks WHERE ref = ?1");
+    del.bind(1, ref).run();
+    if (tasks_sub) {
+      git::Tree tt = git::lookup_tree(repo, *tasks_sub);
+      Stmt ins(m_db, "INSERT OR REPLACE INTO tasks(ref, id, skill_id, instruction) VALUES(?1, ?2, ?3, ?4)");
+      for (size_t i = 0; i < git_tree_entrycount(tt.get()); ++i) {
+        const git_tree_entry* e = git_tree_entry_byindex(tt.get(), i);
+        if (git_tree_entry_type(e) != GIT_OBJECT_BLOB) continue;
+        std::string path = std::string("tasks/") + git_tree_entry_name(e);
+        auto j = format::parse_json(git::read_blob(repo, *git_tree_entry_id(e)), path);
+        if (!j) continue;
+        auto task = format::task_from_json(*j, path);
+        if (!task) continue;  // fsck reports it; the index holds only readable records
+        ins.bind(1, ref).bind(2, task->id).bind(3, task->skill_id).bind(4, task->instruction);
+        ins.run();
+      }
+    }
+  }
+  Stmt up(m_db, "UPDATE refs SET skills_tree = ?2, tasks_tree = ?3 WHERE name = ?1");
+  up.bind(1, ref).bind(2, skills_tree).bind(3, tasks_tree).run();
+}
+
+void Index::drop_ref(const std::string& ref) {
+  for (const char* sql : {"DELETE FROM reach WHERE ref = ?1", "DELETE FROM skills WHERE ref = ?1",
+                          "DELETE FROM deps WHERE ref = ?1", "DELETE FROM tasks WHERE ref = ?1",
+                          "DELETE FROM refs WHERE name = ?1"}) {
+    Stmt s(m_db, sql);
+    s.bind(1, ref).run();
+  }
+}
+
+std::string Index::dump() {
+  open_or_create();
+  std::ostringstream out;
+  auto table = [&](const char* title, const char* sql, int cols) {
+    out << "## " << title << "\n";
+    Stmt s(m_db, sql);
+    while (s.step()) {
+      for (int i = 0; i < cols; ++i) out << (i ? "\t" : "") << s.text(i);
+      out << "\n";
+    }
+  };
+  table("commits",
+        "SELECT oid, parents, author, email, time, tz, subject, body, trailers, event, skills FROM commits ORDER BY oid", 11);
+  table("touches",
+        "SELECT c.oid, t.skill_id, t.name, t.old_name, t.change, t.source, t.source_changed FROM touches t "
+        "JOIN commits c ON c.id = t.commit_id ORDER BY c.oid, t.skill_id",
+        7);
+  table("refs", "SELECT name, oid, length, skills_tree, tasks_tree FROM refs ORDER BY name", 5);
+  table("reach", "SELECT r.ref, r.pos, c.oid FROM reach r JOIN commits c ON c.id = r.commit_id ORDER BY r.ref, r.pos", 3);
+  table("skills", "SELECT ref, id, name, status, description, source FROM skills ORDER BY ref, id", 6);
+  table("deps", "SELECT ref, skill_id, calls FROM deps ORDER BY ref, skill_id, calls", 3);
+  table("tasks", "SELECT ref, id, skill_id, instruction FROM tasks ORDER BY ref, id", 4);
+  return out.str();
+}
+
+std::string Index::built_from(const std::string& ref) {
+  open_or_create();
+  Stmt s(m_db, "SELECT oid FROM refs WHERE name = ?1");
+  s.bind(1, ref);
+  return s.step() ? s.text(0) : std::string();
+}
+
+std::vector<LogRow> Index::log(const LogQuery& q) {
+  open_or_create();
+  std::string cols = "c.oid, c.parents, c.author, c.email, c.time, c.tz, c.subject, c.event, c.skills";
+  if (q.with_body) cols += ", c.body, c.trailers";
+  std::string sql;
+  if (!q.skill_id.empty())
+    sql = "SELECT " + cols +
+          " FROM touches t JOIN reach r ON r.ref = ?1 AND r.commit_id = t.commit_id"
+          " JOIN commits c ON c.id = t.commit_id WHERE t.skill_id = ?2";
+  else
+    sql = "SELECT " + cols + " FROM reach r JOIN commits c ON c.id = r.commit_id WHERE r.ref = ?1";
+  if (!q.event.empty()) sql += " AND c.event = ?3";
+  sql += " ORDER BY r.pos DESC";
+  if (q.limit) sql += " LIMIT " + std::to_string(q.limit);
+  Stmt s(m_db, sql.c_str());
+  s.bind(1, q.ref);
+  if (!q.skill_id.empty()) s.bind(2, q.skill_id);
+  if (!q.event.empty()) s.bind(3, q.event);
+  std::vector<LogRow> rows;
+  while (s.step()) {
+    LogRow r;
+    r.oid = s.text(0);
+    r.parents = split(s.text(1), ' ');
+    r.author = s.text(2);
+    r.email = s.text(3);
+    r.time = s.integer(4);
+    r.tz_offset_min = static_cast<int>(s.integer(5));
+    r.subject = s.text(6);
+    r.event = s.text(7);
+    r.skills = split(s.text(8), ',');
+    if (q.with_body) {
+      r.body = s.text(9);
+      r.trailers = s.text(10);
+    }
+    rows.push_back(std::move(r));
+  }
+  return rows;
+}
+
+std::vector<VersionRow> Index::versions(const std::string& ref, const std::string& skill_id) {
+  open_or_create();
+  std::string sql =
+      "SELECT c.oid, c.event, t.name, t.source, c.time, c.subject FROM touches t "
+      "JOIN reach r ON r.ref = ?1 AND r.commit_id = t.commit_id JOIN commits c ON c.id = t.commit_id "
+      "WHERE t.skill_id = ?2 AND t.source_changed = 1 AND t.change != 'removed' AND c.event IN " +
+      std::string(k_version_events) + " ORDER BY r.pos";
+  Stmt s(m_db, sql.c_str());
+  s.bind(1, ref).bind(2, skill_id);
+  std::vector<VersionRow> out;
+  while (s.step()) {
+    VersionRow v;
+    v.number = static_cast<int>(out.size()) + 1;
+    v.oid = s.text(0);
+    v.event = s.text(1);
+    v.name = s.text(2);
+    v.source = s.text(3);
+    v.time = s.integer(4);
+    v.subject = s.text(5);
+    out.push_back(std::move(v));
+  }
+  return out;
+}
+
+std::optional<std::string> Index::skill_id_for_name(const std::string& ref, const std::string& name) {
+  open_or_create();
+  {
+    Stmt s(m_db, "SELECT id FROM skills WHERE ref = ?1 AND name = ?2");
+    s.bind(1, ref).bind(2, name);
+    if (s.step()) return s.text(0);
+  }
+  Stmt s(m_db,
+         "SELECT t.skill_id FROM touches t JOIN reach r ON r.ref = ?1 AND r.commit_id = t.commit_id "
+         "WHERE t.name = ?2 OR t.old_name = ?2 ORDER BY r.pos DESC LIMIT 1");
+  s.bind(1, ref).bind(2, name);
+  if (s.step()) return s.text(0);
+  return std::nullopt;
+}
+
+std::vector<IndexedSkill> Index::skills(const std::string& ref) {
+  open_or_create();
+  std::vector<IndexedSkill> out;
+  Stmt s(m_db, "SELECT id, name, status, description, source FROM skills WHERE ref = ?1 ORDER BY name");
+  s.bind(1, ref);
+  while (s.step()) out.push_back({s.text(0), s.text(1), s.text(2), s.text(3), s.text(4), {}});
+  Stmt d(m_db,
+         "SELECT k.name FROM deps d JOIN skills k ON k.ref = d.ref AND k.id = d.calls "
+         "WHERE d.ref = ?1 AND d.skill_id = ?2 ORDER BY k.name");
+  for (auto& sk : out) {
+    d.bind(1, ref).bind(2, sk.id);
+    while (d.step()) sk.calls.push_back(d.text(0));
+    d.reset();
+  }
+  return out;
+}
+
+std::vector<std::string> Index::callers(const std::string& ref, const std::string& skill_id) {
+  open_or_create();
+  std::vector<std::string> out;
+  Stmt s(m_db, "SELECT skill_id FROM deps WHERE ref = ?1 AND calls = ?2 ORDER BY skill_id");
+  s.bind(1, ref).bind(2, skill_id);
+  while (s.step()) out.push_back(s.text(0));
+  return out;
+}
+
+int64_t Index::commit_count() {
+  open_or_create();
+  Stmt s(m_db, "SELECT count(*) FROM commits");
+  s.step();
+  return s.integer(0);
+}
+
+}  // namespace skl::engine

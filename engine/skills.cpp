@@ -1,0 +1,417 @@
+#include "engine/skills.h"
+
+#include <algorithm>
+#include <cctype>
+
+#include "engine/index.h"
+#include "engine/merge.h"
+#include "engine/repo_impl.h"
+
+namespace skl::engine {
+namespace {
+
+std::string first_line(const std::string& s, size_t max = 72) {
+  size_t start = s.find_first_not_of(" \t\n");
+  if (start == std::string::npos) return {};
+  size_t nl = s.find('\n', start);
+  std::string l = s.substr(start, nl == std::string::npos ? std::string::npos : nl - start);
+  while (!l.empty() && (l.back() == ' ' || l.back() == '\r')) l.pop_back();
+  if (l.size() > max) l = l.substr(0, max - 3) + "...";
+  return l;
+}
+
+std::string subject_for(const std::string& verb, const std::string& name, const std::string& message,
+                        const std::string& fallback) {
+  std::string line = first_line(message);
+  return verb + " " + name + ": " + (line.empty() ? fallback : line);
+}
+
+format::CommitMessage message_for(const std::string& event, const std::string& subject, const std::string& body,
+                                  const format::SkillMeta& meta) {
+  format::CommitMessage m;
+  m.subject = subject;
+  m.body = body;
+  m.add(format::k_trailer_event, event);
+  m.add(format::k_trailer_skill, meta.name);
+  m.add(format::k_trailer_skill_id, meta.id);
+  return m;
+}
+
+std::string with_final_newline(std::string s) {
+  while (s.size() >= 2 && s[s.size() - 1] == '\n' && s[s.size() - 2] == '\n') s.pop_back();
+  if (s.empty() || s.back() != '\n') s.push_back('\n');
+  return s;
+}
+
+std::string short_id(const std::string& hex) { return hex.substr(0, 10); }
+
+Status no_merge_in_progress(Repo& repo) {
+  if (merge_state(repo).in_progress)
+    return Error::conflict("a merge is in progress", "resolve it with 'skl edit' and 'skl merge --continue', or run 'skl merge --abort'");
+  return ok();
+}
+
+Error no_such_skill(const std::string& name) {
+  return Error::not_found("no skill named '" + name + "'", "run 'skl status' to list the skills");
+}
+
+}  // namespace
+
+Result<SkillRef> parse_skill_ref(std::string_view text) {
+  SkillRef r;
+  auto at = text.find('@');
+  r.name = std::string(text.substr(0, at));
+  if (at != std::string_view::npos) {
+    r.rev = std::string(text.substr(at + 1));
+    if (r.rev.empty())
+      return Error::invalid("empty revision in '" + std::string(text) + "'",
+                            "write SKILL@REV with a commit, a branch or a version number, such as move_block@3");
+  }
+  SKL_TRY_STATUS(format::check_skill_name(r.name));
+  return r;
+}
+
+Result<std::string> check_skill_source(const std::string& name, const std::string& source, bool need_docstring) {
+  if (source.find('\0') != std::string::npos) return Error::invalid("the source of '" + name + "' contains NUL bytes");
+  // Find the top-level def line.
+  std::string want = "def " + name;
+  size_t pos = 0, def_line = std::string::npos;
+  while (pos <= source.size()) {
+    size_t nl = source.find('\n', pos);
+    std::string line = source.substr(pos, nl == std::string::npos ? std::string::npos : nl - pos);
+    if (line.rfind(want, 0) == 0) {
+      size_t k = want.size();
+      while (k < line.size() && (line[k] == ' ' || line[k] == '\t')) ++k;
+      if (k < line.size() && line[k] == '(') {
+        def_line = pos;
+        break;
+      }
+    }
+    if (nl == std::string::npos) break;
+    pos = nl + 1;
+  }
+  if (def_line == std::string::npos) {
+    std::string hint = "the file must define the function: def " + name + "(...):";
+    return Error::invalid("no top-level 'def " + name + "(' in the source", hint);
+  }
+  // The signature ends at the first ':' that closes the parentheses.
+  int depth = 0;
+  size_t i = def_line;
+  for (; i < source.size(); ++i) {
+    char c = source[i];
+    if (c == '(' || c == '[' || c == '{') ++depth;
+    else if (c == ')' || c == ']' || c == '}') --depth;
+    else if (c == ':' && depth == 0) break;
+  }
+  if (i >= source.size()) return Error::invalid("the signature of '" + name + "' does not end with ':'");
+  size_t after = source.find('\n', i);
+  std::string doc;
+  if (after != std::string::npos) {
+    size_t s = source.find_first_not_of(" \t\r\n", after);
+    if (s != std::string::npos) {
+      size_t q = s;
+      if (q < source.size() && (source[q] == 'r' || source[q] == 'R')) ++q;
+      if (source.compare(q, 3, "\"\"\"") == 0 || source.compare(q, 3, "'''") == 0) {
+        std::string quote = source.substr(q, 3);
+        size_t end = source.find(quote, q + 3);
+        if (end == std::string::npos) return Error::invalid("the docstring of '" + name + "' is not closed");
+        doc = first_line(source.substr(q + 3, end - q - 3), 200);
+      }
+    }
+  }
+  if (need_docstring && doc.empty())
+    return Error::invalid("the header of '" + name + "' has no docstring",
+                          "write a docstring saying what the skill does, its arguments and its result, right after the def line");
+  return doc;
+}
+
+std::string rename_def(const std::string& source, const std::string& old_name, const std::string& new_name) {
+  std::string want = "def " + old_name;
+  size_t pos = 0;
+  while (pos < source.size()) {
+    if (source.compare(pos, want.size(), want) == 0) {
+      size_t k = pos + want.size();
+      while (k < source.size() && (source[k] == ' ' || source[k] == '\t')) ++k;
+      if (k < source.size() && source[k] == '(')
+        return source.substr(0, pos) + "def " + new_name + source.substr(pos + want.size());
+    }
+    size_t nl = source.find('\n', pos);
+    if (nl == std::string::npos) break;
+    pos = nl + 1;
+  }
+  return source;
+}
+
+Result<SkillVersion> resolve_skill(Repo& repo, const SkillRef& ref) {
+  RepoImpl& r = repo.impl();
+  SKL_TRY(std::string branch, r.head_branch_ref());
+  Index& index = r.updated_index();
+  auto id = index.skill_id_for_name(branch, ref.name);
+  if (!id) return no_such_skill(ref.name);
+  auto versions = index.versions(branch, *id);
+
+  git_oid commit;
+  bool all_digits = !ref.rev.empty() && ref.rev.size() <= 5 &&
+                    std::all_of(ref.rev.begin(), ref.rev.end(), [](char c) { return std::isdigit(static_cast<unsigned char>(c)); });
+  if (ref.rev.empty()) {
+    commit = *r.head_commit();
+  } else if (all_digits) {
+    int n = std::stoi(ref.rev);
+    if (n < 1 || n > static_cast<int>(versions.size()))
+      return Error::not_found("skill '" + ref.name + "' has " + std::to_string(versions.size()) + " version" +
+                                  (versions.size() == 1 ? "" : "s") + "; there is no version " + ref.rev,
+                              "run 'skl log " + ref.name + "' to see its history");
+    commit = *git::parse_oid(versions[static_cast<size_t>(n - 1)].oid);
+  } else {
+    git_object* obj = nullptr;
+    int rc = git_revparse_single(&obj, r.raw(), ref.rev.c_str());
+    if (rc < 0)
+      return Error::not_found("unknown revision '" + ref.rev + "'",
+                              "use a commit, a branch, or a version number such as " + ref.name + "@1");
+    git::Object o(obj);
+    git_object* peeled = nullptr;
+    if (git_object_peel(&peeled, o.get(), GIT_OBJECT_COMMIT) < 0)
+      return Error::invalid("revision '" + ref.rev + "' is not a commit");
+    commit = *git_object_id(peeled);
+    git_object_free(peeled);
+  }
+
+  git::Commit c = git::lookup_commit(r.raw(), commit);
+  git::Tree t = git::commit_tree(c.get());
+  TreeSkills skills = r.read_skills(t.get());
+  const SkillFile* f = skills.by_id(*id);
+  if (!f) {
+    if (ref.rev.empty()) return no_such_skill(ref.name);
+    return Error::not_found("skill '" + ref.name + "' did not exist at " + ref.rev);
+  }
+  SkillVersion v;
+  v.id = f->meta.id;
+  v.name = f->meta.name;
+  v.status = std::string(format::to_string(f->meta.status));
+  v.description = f->meta.description;
+  v.created = f->meta.created;
+  v.source = f->source;
+  v.commit = git::hex(commit);
+  v.version_count = static_cast<int>(versions.size());
+  // The version at this commit: the newest version commit that is this commit or an ancestor.
+  for (auto it = versions.rbegin(); it != versions.rend(); ++it) {
+    auto vid = git::parse_oid(it->oid);
+    if (git_oid_equal(&*vid, &commit) || git_graph_descendant_of(r.raw(), &commit, &*vid) == 1) {
+      v.version = it->number;
+      v.version_commit = it->oid;
+      v.event = it->event;
+      v.time = it->time;
+      break;
+    }
+  }
+  for (const auto& called : called_names(f->source)) {
+    const SkillFile* other = skills.by_name(called);
+    if (other && other->meta.id != f->meta.id) v.calls.push_back(called);
+  }
+  for (const auto& sk : index.skills(branch))
+    if (std::find(sk.calls.begin(), sk.calls.end(), v.name) != sk.calls.end()) v.callers.push_back(sk.name);
+  return v;
+}
+
+Result<std::vector<SkillSummary>> list_skills(Repo& repo) {
+  RepoImpl& r = repo.impl();
+  SKL_TRY(std::string branch, r.head_branch_ref());
+  Index& index = r.updated_index();
+  std::vector<SkillSummary> out;
+  for (const auto& s : index.skills(branch)) {
+    SkillSummary sum{s.id, s.name, s.status, s.description, 0, s.calls};
+    sum.versions = static_cast<int>(index.versions(branch, s.id).size());
+    out.push_back(std::move(sum));
+  }
+  return out;
+}
+
+Result<CommitResult> propose_skill(Repo& repo, const std::string& name, const std::string& header,
+                                   const std::string& message) {
+  SKL_TRY_STATUS(format::check_skill_name(name));
+  SKL_TRY_STATUS(no_merge_in_progress(repo));
+  std::string source = with_final_newline(header);
+  SKL_TRY(std::string doc, check_skill_source(name, source, true));
+  RepoImpl& r = repo.impl();
+  CommitResult out;
+  SKL_TRY_STATUS(r.write_op("propose", "propose " + name, [&](Writer& w) -> Status {
+    git::Tree tip = w.tip_tree();
+    TreeSkills skills = r.read_skills(tip.get());
+    if (skills.by_name(name) || git::blob_id_at(tip.get(), format::skill_source_path(name)))
+      return Error::invalid("a skill named '" + name + "' already exists", "change it with 'skl edit " + name + "'");
+    format::SkillMeta meta;
+    meta.id = format::new_skill_id();
+    meta.name = name;
+    meta.status = format::SkillStatus::proposed;
+    meta.created = now_rfc3339();
+    meta.description = doc;
+    auto msg = message_for("propose", subject_for("propose", name, message, doc), message, meta);
+    SKL_TRY(git_oid id, w.commit({{format::skill_source_path(name), source},
+                                  {format::skill_meta_path(name), format::canonical(format::to_json(meta))}},
+                                 msg));
+    out = {git::hex(id), msg.subject};
+    return ok();
+  }));
+  return out;
+}
+
+Result<CommitResult> edit_skill(Repo& repo, const std::string& name, const std::string& source_in,
+                                const std::string& message, const std::optional<std::string>& expected_source) {
+  SKL_TRY_STATUS(format::check_skill_name(name));
+  std::string source = with_final_newline(source_in);
+  MergeState ms = merge_state(repo);
+  if (ms.in_progress) {
+    bool conflicting = std::any_of(ms.conflicts.begin(), ms.conflicts.end(), [&](const MergeConflict& c) { return c.skill == name; });
+    if (!conflicting)
+      return Error::conflict("a merge is in progress and '" + name + "' is not one of its conflicts",
+                             "finish it with 'skl merge --continue' or 'skl merge --abort' first");
+    return resolve_conflict(repo, name, source);
+  }
+  SKL_TRY(std::string doc, check_skill_source(name, source, false));
+  RepoImpl& r = repo.impl();
+  CommitResult out;
+  SKL_TRY_STATUS(r.write_op("edit", "edit " + name, [&](Writer& w) -> Status {
+    git::Tree tip = w.tip_tree();
+    TreeSkills skills = r.read_skills(tip.get());
+    const SkillFile* f = skills.by_name(name);
+    if (!f) return no_such_skill(name);
+    if (expected_source && *expected_source != f->source)
+      return Error::conflict("skill '" + name + "' was changed by another operation since this edit started (now at " +
+                                 short_id(git::hex(*w.tip())) + ")",
+                             "retry: run 'skl show " + name + "' to see the new version and edit again");
+    if (f->source == source)
+      return Error::invalid("nothing changed: the new source of '" + name + "' is the same as the current one");
+    format::SkillMeta meta = f->meta;
+    if (meta.status == format::SkillStatus::proposed) meta.status = format::SkillStatus::implemented;
+    if (!doc.empty()) meta.description = doc;
+    auto msg = message_for("edit", subject_for("edit", name, message, "new revision by hand"), message, meta);
+    SKL_TRY(git_oid id, w.commit({{format::skill_source_path(name), source},
+                                  {format::skill_meta_path(name), format::canonical(format::to_json(meta))}},
+                                 msg));
+    out = {git::hex(id), msg.subject};
+    return ok();
+  }));
+  return out;
+}
+
+Result<CommitResult> move_skill(Repo& repo, const std::string& old_name, const std::string& new_name,
+                                const std::string& message) {
+  SKL_TRY_STATUS(format::check_skill_name(old_name));
+  SKL_TRY_STATUS(format::check_skill_name(new_name));
+  SKL_TRY_STATUS(no_merge_in_progress(repo));
+  if (old_name == new_name) return Error::invalid("'" + old_name + "' already has that name");
+  RepoImpl& r = repo.impl();
+  CommitResult out;
+  SKL_TRY_STATUS(r.write_op("mv", "mv " + old_name + " " + new_name, [&](Writer& w) -> Status {
+    git::Tree tip = w.tip_tree();
+    TreeSkills skills = r.read_skills(tip.get());
+    const SkillFile* f = skills.by_name(old_name);
+    if (!f) return no_such_skill(old_name);
+    if (skills.by_name(new_name) || git::blob_id_at(tip.get(), format::skill_source_path(new_name)))
+      return Error::invalid("a skill named '" + new_name + "' already exists");
+    format::SkillMeta meta = f->meta;
+    meta.name = new_name;
+    auto msg = message_for("mv", "mv " + old_name + " " + new_name + (message.empty() ? "" : ": " + first_line(message)),
+                           message, meta);
+    msg.add(format::k_trailer_renamed_from, old_name);
+    SKL_TRY(git_oid id, w.commit({{format::skill_source_path(old_name), std::nullopt},
+                                  {format::skill_meta_path(old_name), std::nullopt},
+                                  {format::skill_source_path(new_name), rename_def(f->source, old_name, new_name)},
+                                  {format::skill_meta_path(new_name), format::canonical(format::to_json(meta))}},
+                                 msg));
+    out = {git::hex(id), msg.subject};
+    std::vector<std::string> callers;
+    for (const auto& s : skills.skills) {
+      if (s.meta.id == f->meta.id) continue;
+      auto calls = called_names(s.source);
+      if (std::find(calls.begin(), calls.end(), old_name) != calls.end()) callers.push_back(s.meta.name);
+    }
+    for (const auto& c : callers)
+      r.warn("skill '" + c + "' still calls '" + old_name + "'", "update it with 'skl edit " + c + "'");
+    return ok();
+  }));
+  return out;
+}
+
+Result<CommitResult> remove_skill(Repo& repo, const std::string& name, const std::string& message) {
+  SKL_TRY_STATUS(format::check_skill_name(name));
+  SKL_TRY_STATUS(no_merge_in_progress(repo));
+  RepoImpl& r = repo.impl();
+  CommitResult out;
+  SKL_TRY_STATUS(r.write_op("rm", "rm " + name, [&](Writer& w) -> Status {
+    git::Tree tip = w.tip_tree();
+    TreeSkills skills = r.read_skills(tip.get());
+    const SkillFile* f = skills.by_name(name);
+    if (!f) return no_such_skill(name);
+    auto msg = message_for("rm", "rm " + name + (message.empty() ? "" : ": " + first_line(message)), message, f->meta);
+    SKL_TRY(git_oid id, w.commit({{format::skill_source_path(name), std::nullopt}, {format::skill_meta_path(name), std::nullopt}},
+                                 msg));
+    out = {git::hex(id), msg.subject};
+    return ok();
+  }));
+  return out;
+}
+
+Result<CommitResult> revert_skill(Repo& repo, const SkillRef& ref, const std::string& message) {
+  SKL_TRY_STATUS(no_merge_in_progress(repo));
+  RepoImpl& r = repo.impl();
+  SKL_TRY(std::string branch, r.head_branch_ref());
+  Index& index = r.updated_index();
+  auto id = index.skill_id_for_name(branch, ref.name);
+  if (!id) return no_such_skill(ref.name);
+  SkillRef target = ref;
+  if (target.rev.empty()) {
+    // Default: the version before the current one.
+    auto versions = index.versions(branch, *id);
+    git::Commit head = git::lookup_commit(r.raw(), *r.head_commit());
+    git::Tree t = git::commit_tree(head.get());
+    TreeSkills now = r.read_skills(t.get());
+    const SkillFile* cur = now.by_id(*id);
+    int current = 0;
+    for (const auto& v : versions)
+      if (cur && v.source == git::hex(cur->source_blob)) current = v.number;
+    if (!cur) current = static_cast<int>(versions.size()) + 1;  // removed: restore the last version
+    if (current <= 1)
+      return Error::invalid("skill '" + ref.name + "' has no earlier version to revert to",
+                            "name one with 'skl revert " + ref.name + "@REV'");
+    target.rev = std::to_string(current - 1);
+  }
+  SKL_TRY(SkillVersion old, resolve_skill(repo, target));
+  std::string label = target.rev;
+  CommitResult out;
+  SKL_TRY_STATUS(r.write_op("revert", "revert " + ref.name + " to " + label, [&](Writer& w) -> Status {
+    git::Tree tip = w.tip_tree();
+    TreeSkills skills = r.read_skills(tip.get());
+    const SkillFile* cur = skills.by_id(old.id);
+    std::vector<FileEdit> edits;
+    format::SkillMeta meta;
+    std::string source = old.source;
+    if (cur) {
+      meta = cur->meta;
+      source = rename_def(old.source, old.name, meta.name);
+      if (cur->source == source)
+        return Error::invalid("nothing to revert: '" + meta.name + "' already has the source of " + ref.name + "@" + label);
+    } else {
+      // A removed skill comes back with its id, under its old name.
+      if (skills.by_name(old.name)) return Error::invalid("a skill named '" + old.name + "' exists; it cannot be restored");
+      meta.id = old.id;
+      meta.name = old.name;
+      meta.created = old.created;
+      meta.description = old.description;
+      meta.status = old.status == "accepted" ? format::SkillStatus::accepted
+                    : old.status == "implemented" ? format::SkillStatus::implemented
+                                                  : format::SkillStatus::proposed;
+    }
+    edits.push_back({format::skill_source_path(meta.name), source});
+    edits.push_back({format::skill_meta_path(meta.name), format::canonical(format::to_json(meta))});
+    std::string what = "version " + std::to_string(old.version) + " (" + short_id(old.commit) + ")";
+    auto msg = message_for("revert", subject_for("revert", meta.name, message, "back to " + what), message, meta);
+    msg.add(format::k_trailer_revert_of, old.version_commit.empty() ? old.commit : old.version_commit);
+    SKL_TRY(git_oid nid, w.commit(edits, msg));
+    out = {git::hex(nid), msg.subject};
+    return ok();
+  }));
+  return out;
+}
+
+}  // namespace skl::engine

@@ -1,0 +1,71 @@
+// Skill-level operations (SPEC §3): propose, edit, mv, rm, revert, show — each mutation one
+// commit with a human subject, the user's text as the body and Skl-* trailers.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "engine/repo.h"
+
+namespace skl::engine {
+
+// "move_block@3", "move_block@main", "move_block@a1b2c3d", "move_block".
+struct SkillRef {
+  std::string name;
+  std::string rev;  // empty = the current branch tip
+};
+Result<SkillRef> parse_skill_ref(std::string_view text);
+
+struct SkillVersion {
+  std::string id, name, status, description, created;
+  std::string source;
+  std::string commit;         // commit the skill was read from
+  int version = 0;            // version number at that commit (0 = before its first version)
+  int version_count = 0;      // versions on the current branch
+  std::string version_commit; // commit that made that version
+  std::string event;          // event of version_commit
+  int64_t time = 0;           // of version_commit
+  std::vector<std::string> calls;    // skills it calls (at that commit)
+  std::vector<std::string> callers;  // skills that call it (current branch tip)
+};
+Result<SkillVersion> resolve_skill(Repo& repo, const SkillRef& ref);
+
+struct CommitResult {
+  std::string commit;
+  std::string subject;
+};
+
+struct SkillSummary {
+  std::string id, name, status, description;
+  int versions = 0;
+  std::vector<std::string> calls;
+};
+// The skills on the current branch, by name.
+Result<std::vector<SkillSummary>> list_skills(Repo& repo);
+
+// A new skill from a header and docstring written by hand. `message` is the user's text.
+Result<CommitResult> propose_skill(Repo& repo, const std::string& name, const std::string& header,
+                                   const std::string& message);
+
+// A new revision by hand. `expected_source` is the source the edit started from (read before the
+// user edited): when the skill changed since, the edit is refused with a retry hint and nothing
+// is written. During a merge with this skill in conflict, the edit records the resolution.
+Result<CommitResult> edit_skill(Repo& repo, const std::string& name, const std::string& source,
+                                const std::string& message, const std::optional<std::string>& expected_source);
+
+Result<CommitResult> move_skill(Repo& repo, const std::string& old_name, const std::string& new_name,
+                                const std::string& message);
+Result<CommitResult> remove_skill(Repo& repo, const std::string& name, const std::string& message);
+// Restores the source of SKILL@REV (default: the version before the current one) as a new commit.
+Result<CommitResult> revert_skill(Repo& repo, const SkillRef& ref, const std::string& message);
+
+// Checks a skill source without running Python: a top-level `def NAME(` and, when
+// `need_docstring`, a docstring right after the signature. Returns the docstring's first line.
+Result<std::string> check_skill_source(const std::string& name, const std::string& source, bool need_docstring);
+// The source with its top-level `def OLD(` renamed to `def NEW(`.
+std::string rename_def(const std::string& source, const std::string& old_name, const std::string& new_name);
+
+}  // namespace skl::engine

@@ -1,0 +1,1 @@
+# man pages are installed from here

@@ -1,0 +1,1 @@
+# prompts/ grows with its issue; nothing is built here yet.

@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# Installs every Debian package skl needs to build and test that is not installed yet.
+# Idempotent: prints what it installs, or that nothing is missing. Uses sudo when not root.
+set -euo pipefail
+
+packages=(
+  # build
+  cmake ninja-build ccache g++ pkg-config
+  # libraries
+  libgit2-dev libsqlite3-dev nlohmann-json3-dev libcli11-dev
+  # tests
+  googletest libgtest-dev git lighttpd python3 man-db
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed'; then
+    missing+=("$p")
+  fi
+done
+
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "install-deps: all ${#packages[@]} packages present" >&2
+  exit 0
+fi
+
+sudo=()
+if [ "$(id -u)" -ne 0 ]; then
+  command -v sudo >/dev/null || { echo "error: not root and sudo is missing; install: ${missing[*]}" >&2; exit 3; }
+  sudo=(sudo)
+fi
+
+echo "install-deps: installing ${missing[*]}" >&2
+export DEBIAN_FRONTEND=noninteractive
+"${sudo[@]}" apt-get update -qq >&2 || echo "install-deps: apt-get update failed; trying the cached lists" >&2
+"${sudo[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}" >&2

@@ -1,0 +1,1 @@
+# sim/ grows with its issue; nothing is built here yet.
