@@ -24,11 +24,11 @@ int run_edit(const EditOptions& o) {
   // the edit is refused instead of silently overwriting it.
   std::optional<std::string> expected;
   std::string initial;
-  if (merging) {
+  if (merging && o.file.empty()) {
     auto t = engine::conflict_text(*repo, o.name);
     if (!t) return report(t.error());
     initial = *t;
-  } else {
+  } else if (!merging) {
     auto cur = engine::resolve_skill(*repo, {o.name, ""});
     if (!cur) return report(cur.error());
     expected = cur->source;

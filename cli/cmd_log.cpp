@@ -44,11 +44,12 @@ int run_log(const LogOptions& o) {
   size_t abbrev = abbrev_length(res->commit_count);
   std::string branch = res->branch_ref.substr(11);
   GraphDrawer graph;
-  std::vector<std::string> after;
+  std::vector<std::string> before, after;
   std::string text;
   text.reserve(rows.size() * 64);
   for (const auto& r : rows) {
-    std::string prefix = o.graph ? graph.next({r.oid, r.parents}, after) : "";
+    std::string prefix = o.graph ? graph.next({r.oid, r.parents}, before, after) : "";
+    for (const auto& b : before) text += b + "\n";
     std::string pad = o.graph ? graph.padding() : "";
     std::string decoration = r.oid == res->head ? " (" + colored("HEAD -> " + branch, "\033[36m", c) + ")" : "";
     if (o.oneline) {

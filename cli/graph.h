@@ -12,10 +12,11 @@ struct GraphNode {
 };
 
 // Incremental: call next() once per commit, newest first. It returns the prefix for the commit's
-// own line and fills `after` with connector lines to print after it ("|\", "|/").
+// own line, fills `before` with lines joining lanes that end at this commit ("|/") and `after`
+// with lines opening lanes for its other parents ("|\").
 class GraphDrawer {
  public:
-  std::string next(const GraphNode& node, std::vector<std::string>& after);
+  std::string next(const GraphNode& node, std::vector<std::string>& before, std::vector<std::string>& after);
   // Prefix for continuation lines (body text) of the last commit.
   std::string padding() const;
 

@@ -152,6 +152,44 @@ format::CommitMessage merge_message(const std::string& label, const std::string&
   return m;
 }
 
+struct MergedSkill {
+  std::string name, source, meta;
+};
+
+// A skill changed on both sides merges only when the changes are to different parts: its name
+// (skl mv) on one side, its source or record on the other. Sources are compared with the def
+// line normalised, so a rename alone is not a source change. Otherwise `reason` says why not.
+std::optional<MergedSkill> merge_renamed(RepoImpl& r, const Side& b, const Side& o, const Side& t, std::string& reason) {
+  reason = "changed on both sides";
+  if (!b.present || !o.present || !t.present) return std::nullopt;
+  const std::string k_neutral = "skl_merge_neutral_name";
+  auto norm = [&](const Side& s) { return rename_def(git::read_blob(r.raw(), s.py), s.name, k_neutral); };
+  std::string src_b = norm(b), src_o = norm(o), src_t = norm(t);
+  std::string name;
+  if (o.name == b.name) name = t.name;
+  else if (t.name == b.name || o.name == t.name) name = o.name;
+  else {
+    reason = "renamed differently on both sides ('" + o.name + "', '" + t.name + "')";
+    return std::nullopt;
+  }
+  const Side* source_side = nullptr;
+  if (src_o == src_b) source_side = &t;
+  else if (src_t == src_b || src_o == src_t) source_side = &o;
+  else return std::nullopt;
+  // The record: the side that did not only rename decides status and description.
+  bool o_meta_changed = !git_oid_equal(&o.json, &b.json) && o.name == b.name;
+  bool t_meta_changed = !git_oid_equal(&t.json, &b.json) && t.name == b.name;
+  if (o_meta_changed && t_meta_changed) return std::nullopt;
+  const Side& meta_side = t_meta_changed ? t : (o_meta_changed ? o : *source_side);
+  auto j = format::parse_json(git::read_blob(r.raw(), meta_side.json), "skills/" + meta_side.name + ".json");
+  if (!j) return std::nullopt;
+  auto meta = format::skill_meta_from_json(*j, "skills/" + meta_side.name + ".json");
+  if (!meta) return std::nullopt;
+  meta->name = name;
+  std::string source = source_side == &o ? src_o : src_t;
+  return MergedSkill{name, rename_def(source, k_neutral, name), format::canonical(format::to_json(*meta))};
+}
+
 std::string short_branch(const std::string& ref) {
   return ref.rfind("refs/heads/", 0) == 0 ? ref.substr(11) : ref;
 }
@@ -355,7 +393,16 @@ Result<MergeResult> merge(Repo& repo, const std::string& rev, const std::string&
       else if (!so.present) reason = "removed here, changed on " + rev;
       else if (!st.present) reason = "changed here, removed on " + rev;
       else if (!sb.present) reason = "added on both sides with different sources";
-      else reason = "changed on both sides";
+      else if (auto merged = merge_renamed(r, sb, so, st, reason)) {
+        // One side renamed the skill, the other changed its source (or its record): both apply.
+        if (!name_owner.count(merged->name)) {
+          name_owner[merged->name] = id;
+          edits.push_back({format::skill_source_path(merged->name), merged->source});
+          edits.push_back({format::skill_meta_path(merged->name), merged->meta});
+          continue;
+        }
+        reason = "two skills are named '" + merged->name + "'";
+      }
       if (take) {
         if (!take->present) continue;
         if (name_owner.count(take->name)) {
@@ -427,7 +474,8 @@ Result<std::string> conflict_text(Repo& repo, const std::string& name) {
     git_merge_file_result_free(&res);
     return out;
   }
-  return Error::invalid("'" + name + "' is not in conflict");
+  return Error::conflict("a merge is in progress and '" + name + "' is not one of its conflicts",
+                         "finish it with 'skl merge --continue' or 'skl merge --abort' first");
 }
 
 Result<CommitResult> resolve_conflict(Repo& repo, const std::string& name, const std::string& source) {
