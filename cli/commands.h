@@ -29,13 +29,11 @@ void setup_redo(CLI::App& app);
 void setup_index(CLI::App& app);
 void setup_fsck(CLI::App& app);
 
-#ifndef SKL_REMOTE_SETUPS
-#define SKL_REMOTE_SETUPS setup_clone, setup_remote, setup_fetch, setup_pull, setup_push,
-#endif
 // In the order `skl --help` lists them.
 inline void setup_all(CLI::App& app) {
   for (auto* setup : {setup_init, setup_status, setup_propose, setup_edit, setup_mv, setup_rm, setup_log, setup_show,
-                      setup_diff, setup_revert, setup_branch, setup_switch, setup_merge, SKL_REMOTE_SETUPS setup_op, setup_undo, setup_redo, setup_index, setup_fsck})
+                      setup_diff, setup_revert, setup_branch, setup_switch, setup_merge, setup_clone, setup_remote, setup_fetch,
+                      setup_pull, setup_push, setup_op, setup_undo, setup_redo, setup_index, setup_fsck})
     setup(app);
 }
 

@@ -1,0 +1,61 @@
+// skl fetch [REMOTE]: bring the remote's branches into refs/remotes/REMOTE/*.
+#include "cli/commands.h"
+#include "cli/common.h"
+#include "cli/transfer.h"
+#include "engine/remote.h"
+#include "repo_format/json_io.h"
+
+namespace skl::cli {
+namespace {
+
+struct FetchOptions {
+  std::string remote;
+  bool quiet = false, json = false;
+};
+
+std::string short_ref(const std::string& ref) {
+  for (const char* p : {"refs/heads/", "refs/remotes/", "refs/tags/"})
+    if (ref.rfind(p, 0) == 0) return ref.substr(std::string(p).size());
+  return ref;
+}
+
+int run_fetch(const FetchOptions& o) {
+  auto repo = open_repo();
+  if (!repo) return report(repo.error());
+  TransferReporter progress(o.quiet);
+  auto r = engine::fetch(*repo, o.remote, progress.options());
+  progress.finish();
+  if (!r) return report(r.error());
+  print_warnings(*repo);
+  if (o.json) {
+    format::Json updated = format::Json::array();
+    for (const auto& u : r->updated)
+      updated.push_back({{"ref", u.ref}, {"remote_ref", u.remote_ref}, {"before", u.before}, {"after", u.after}});
+    out(format::canonical({{"remote", r->remote}, {"url", r->url}, {"updated", updated}, {"objects", r->objects}}));
+    return 0;
+  }
+  if (r->updated.empty()) {
+    out("Already up to date with '" + r->remote + "'\n");
+    return 0;
+  }
+  std::string text = "From " + r->url + "\n";
+  for (const auto& u : r->updated) {
+    std::string range = u.before.empty() ? " * [new branch]     " : "   " + short_oid(u.before, 7) + ".." + short_oid(u.after, 7) + "  ";
+    text += range + " " + short_ref(u.remote_ref) + " -> " + short_ref(u.ref) + "\n";
+  }
+  out(text);
+  return 0;
+}
+
+}  // namespace
+
+void setup_fetch(CLI::App& app) {
+  auto o = std::make_shared<FetchOptions>();
+  auto* cmd = add_command(app, "fetch", "Download branches from a remote into remote-tracking branches", o, run_fetch);
+  cmd->add_option("REMOTE", o->remote, "Remote to fetch from (default: the current branch's upstream, else origin)");
+  cmd->add_flag("-q,--quiet", o->quiet, "Print no progress");
+  cmd->add_flag("--json", o->json, "Print the updated refs as JSON");
+  cmd->footer("Local branches are not changed; 'skl pull' also merges. The update is one operation in 'skl op log'.");
+}
+
+}  // namespace skl::cli
