@@ -12,10 +12,12 @@ endif()
 
 # End-to-end tests: the real skl binary on real repositories in temp directories.
 file(GLOB SKL_E2E_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/e2e/test_*.sh)
+# A private TMPDIR: sandboxes live in the build tree, out of reach of anything cleaning /tmp.
+file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/e2e-tmp)
 foreach(t ${SKL_E2E_TESTS})
   get_filename_component(name ${t} NAME_WE)
   add_test(NAME e2e.${name} COMMAND bash ${t})
   set_tests_properties(e2e.${name} PROPERTIES
-    ENVIRONMENT "SKL=$<TARGET_FILE:skl>;SKL_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
+    ENVIRONMENT "SKL=$<TARGET_FILE:skl>;SKL_SOURCE_DIR=${PROJECT_SOURCE_DIR};TMPDIR=${CMAKE_BINARY_DIR}/e2e-tmp"
     TIMEOUT 900)
 endforeach()
