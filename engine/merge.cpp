@@ -190,6 +190,11 @@ std::optional<MergedSkill> merge_renamed(RepoImpl& r, const Side& b, const Side&
   return MergedSkill{name, rename_def(source, k_neutral, name), format::canonical(format::to_json(*meta))};
 }
 
+// Two different skills (ids) would have one name after the merge: no edit can resolve that.
+constexpr std::string_view k_name_clash = "two skills are named '";
+std::string name_clash_reason(const std::string& name) { return std::string(k_name_clash) + name + "'"; }
+bool is_name_clash(const std::string& reason) { return reason.rfind(k_name_clash, 0) == 0; }
+
 std::string short_branch(const std::string& ref) {
   return ref.rfind("refs/heads/", 0) == 0 ? ref.substr(11) : ref;
 }
@@ -401,12 +406,12 @@ Result<MergeResult> merge(Repo& repo, const std::string& rev, const std::string&
           edits.push_back({format::skill_meta_path(merged->name), merged->meta});
           continue;
         }
-        reason = "two skills are named '" + merged->name + "'";
+        reason = name_clash_reason(merged->name);
       }
       if (take) {
         if (!take->present) continue;
         if (name_owner.count(take->name)) {
-          reason = "two skills are named '" + take->name + "'";
+          reason = name_clash_reason(take->name);
         } else {
           name_owner[take->name] = id;
           add(*take);
@@ -414,16 +419,21 @@ Result<MergeResult> merge(Repo& repo, const std::string& rev, const std::string&
         }
       }
       const Side& keep = so.present ? so : st;
+      // The partial tree holds our side until resolved, unless another skill has the name there.
+      bool clash = name_owner.count(keep.name) > 0;
       StoredConflict c;
       c.id = id;
       c.name = keep.name;
-      c.reason = reason;
+      c.reason = clash ? name_clash_reason(keep.name) : reason;
       c.meta = git::hex(keep.json);
       c.base_source = sb.present ? git::hex(sb.py) : "";
       c.ours_source = so.present ? git::hex(so.py) : "";
       c.theirs_source = st.present ? git::hex(st.py) : "";
       conflicts.push_back(c);
-      add(keep);  // the partial tree holds our side until resolved
+      if (!clash) {
+        name_owner[keep.name] = id;
+        add(keep);
+      }
     }
     git::Tree rest = git::lookup_tree(r.raw(), rest_tree);
     git_oid merged_tree = build_tree(r.raw(), rest.get(), edits);
@@ -495,6 +505,9 @@ Result<CommitResult> resolve_conflict(Repo& repo, const std::string& name, const
   SKL_TRY_STATUS(check_skill_source(name, source, false));
   for (auto& c : s->conflicts) {
     if (c.name != name) continue;
+    if (is_name_clash(c.reason))
+      return Error::conflict(c.reason + " (different skills); an edit cannot resolve that",
+                             "run 'skl merge --abort', rename one of them with 'skl mv' on its branch, and merge again");
     git_oid blob;
     git::check(git_blob_create_from_buffer(&blob, r.raw(), source.data(), source.size()), "writing the resolution");
     c.resolved = true;

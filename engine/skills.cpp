@@ -146,13 +146,15 @@ Result<SkillVersion> resolve_skill(Repo& repo, const SkillRef& ref) {
   RepoImpl& r = repo.impl();
   SKL_TRY(std::string branch, r.head_branch_ref());
   Index& index = r.updated_index();
-  auto id = index.skill_id_for_name(branch, ref.name);
-  if (!id) return no_such_skill(ref.name);
-  auto versions = index.versions(branch, *id);
-
-  git_oid commit;
   bool all_digits = !ref.rev.empty() && ref.rev.size() <= 5 &&
                     std::all_of(ref.rev.begin(), ref.rev.end(), [](char c) { return std::isdigit(static_cast<unsigned char>(c)); });
+  auto id = index.skill_id_for_name(branch, ref.name);
+  // A skill unknown to the current branch may still be named at a git revision (another branch).
+  if (!id && (ref.rev.empty() || all_digits)) return no_such_skill(ref.name);
+  std::vector<VersionRow> versions;
+  if (id) versions = index.versions(branch, *id);
+
+  git_oid commit;
   if (ref.rev.empty()) {
     commit = *r.head_commit();
   } else if (all_digits) {
@@ -179,9 +181,9 @@ Result<SkillVersion> resolve_skill(Repo& repo, const SkillRef& ref) {
   git::Commit c = git::lookup_commit(r.raw(), commit);
   git::Tree t = git::commit_tree(c.get());
   TreeSkills skills = r.read_skills(t.get());
-  const SkillFile* f = skills.by_id(*id);
+  const SkillFile* f = id ? skills.by_id(*id) : skills.by_name(ref.name);
   if (!f) {
-    if (ref.rev.empty()) return no_such_skill(ref.name);
+    if (ref.rev.empty() || !id) return no_such_skill(ref.name);
     return Error::not_found("skill '" + ref.name + "' did not exist at " + ref.rev);
   }
   SkillVersion v;
@@ -368,8 +370,16 @@ Result<CommitResult> revert_skill(Repo& repo, const SkillRef& ref, const std::st
     TreeSkills now = r.read_skills(t.get());
     const SkillFile* cur = now.by_id(*id);
     int current = 0;
-    for (const auto& v : versions)
-      if (cur && v.source == git::hex(cur->source_blob)) current = v.number;
+    for (const auto& v : versions) {
+      if (!cur) break;
+      if (v.source == git::hex(cur->source_blob)) {
+        current = v.number;
+      } else if (v.name != cur->meta.name) {
+        // mv renames the def without making a version: compare under the current name.
+        auto blob = git::parse_oid(v.source);
+        if (blob && rename_def(git::read_blob(r.raw(), *blob), v.name, cur->meta.name) == cur->source) current = v.number;
+      }
+    }
     if (!cur) current = static_cast<int>(versions.size()) + 1;  // removed: restore the last version
     if (current <= 1)
       return Error::invalid("skill '" + ref.name + "' has no earlier version to revert to",
@@ -392,10 +402,12 @@ Result<CommitResult> revert_skill(Repo& repo, const SkillRef& ref, const std::st
       if (cur->source == source)
         return Error::invalid("nothing to revert: '" + meta.name + "' already has the source of " + ref.name + "@" + label);
     } else {
-      // A removed skill comes back with its id, under its old name.
-      if (skills.by_name(old.name)) return Error::invalid("a skill named '" + old.name + "' exists; it cannot be restored");
+      // A removed skill comes back with its id, under the name it was asked for (the name it was
+      // removed with, or an older one), not necessarily the name it had at the version restored.
+      if (skills.by_name(ref.name)) return Error::invalid("a skill named '" + ref.name + "' exists; it cannot be restored");
       meta.id = old.id;
-      meta.name = old.name;
+      meta.name = ref.name;
+      source = rename_def(old.source, old.name, meta.name);
       meta.created = old.created;
       meta.description = old.description;
       meta.status = old.status == "accepted" ? format::SkillStatus::accepted

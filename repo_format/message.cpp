@@ -36,6 +36,29 @@ bool is_trailer_line(std::string_view line, std::string* key, std::string* value
   return true;
 }
 
+// `git interpret-trailers` stops reading a message at the first line that starts with "---" and a
+// space or the line's end (the divider before a patch) and at a scissors line ("# --- >8 ---"), so
+// such a line in the user's text would hide every trailer after it. A line that looks like one,
+// leading spaces aside, is written with one more leading space and read back with one less: git
+// no longer sees it, and the text round-trips.
+bool hides_trailers_from_git(std::string_view line) {
+  size_t k = line.find_first_not_of(' ');
+  if (k == std::string_view::npos) return false;
+  std::string_view rest = line.substr(k);
+  if (rest.substr(0, 3) == "---")
+    return rest.size() == 3 || rest[3] == ' ' || rest[3] == '\t' || rest[3] == '\r' || rest[3] == '\v' || rest[3] == '\f';
+  return rest.rfind("# ------------------------ >8 ------------------------", 0) == 0;
+}
+
+std::string escape_line(std::string_view line) {
+  return hides_trailers_from_git(line) ? " " + std::string(line) : std::string(line);
+}
+
+std::string unescape_line(std::string_view line) {
+  if (!line.empty() && line[0] == ' ' && hides_trailers_from_git(line)) line.remove_prefix(1);
+  return std::string(line);
+}
+
 std::vector<std::string_view> split_lines(std::string_view s) {
   std::vector<std::string_view> lines;
   size_t start = 0;
@@ -86,12 +109,17 @@ void CommitMessage::add(std::string key, std::string value) {
 std::string format_message(const CommitMessage& m) {
   std::string out = one_line(m.subject);
   if (out.empty()) out = "skl event";
-  out += "\n";
+  out = escape_line(out) + "\n";
   std::string body = trim_trailing_newlines(m.body);
-  // Drop leading blank lines so the body never merges into the subject.
+  // Drop leading blank lines so the body never merges into the subject; keep the first line's
+  // indentation.
   size_t first = body.find_first_not_of("\n\r ");
-  body = first == std::string::npos ? std::string() : body.substr(first);
-  if (!body.empty()) out += "\n" + body + "\n";
+  size_t line_start = first == std::string::npos ? first : body.rfind('\n', first);
+  body = first == std::string::npos ? std::string() : body.substr(line_start == std::string::npos ? 0 : line_start + 1);
+  if (!body.empty()) {
+    out += "\n";
+    for (auto line : split_lines(body)) out += escape_line(line) + "\n";
+  }
   bool any = false;
   for (const auto& [k, v] : m.trailers) {
     std::string value = one_line(v);
@@ -107,7 +135,7 @@ CommitMessage parse_message(std::string_view raw) {
   CommitMessage m;
   auto lines = split_lines(raw);
   if (lines.empty()) return m;
-  m.subject = std::string(lines[0]);
+  m.subject = unescape_line(lines[0]);
   // Paragraphs after the subject; the last one is the trailer block when every line is a trailer.
   size_t end = lines.size();
   while (end > 1 && lines[end - 1].empty()) --end;
@@ -127,7 +155,7 @@ CommitMessage parse_message(std::string_view raw) {
   while (body_start < end && lines[body_start].empty()) ++body_start;
   std::string body;
   for (size_t i = body_start; i < end; ++i) {
-    body += lines[i];
+    body += unescape_line(lines[i]);
     body += '\n';
   }
   m.body = trim_trailing_newlines(body);

@@ -37,8 +37,9 @@ struct CommitMessage {
   void add(std::string key, std::string value);  // ignores empty values
 };
 
-// Subject on one line; body kept as written (trailing blank lines trimmed); trailers last, one per
-// line, values folded to one line so git and libgit2 parse them the same way.
+// Subject on one line; body kept as written (trailing blank lines trimmed; a line git would take
+// for a patch divider or scissors gets one extra leading space, which parse_message removes);
+// trailers last, one per line, values folded to one line so git and libgit2 parse them the same way.
 std::string format_message(const CommitMessage& m);
 CommitMessage parse_message(std::string_view raw);
 

@@ -119,8 +119,10 @@ SceneObject scene_object_from_json(const Json& j, const std::string& path) {
 
 Status check_skill_name(std::string_view name) {
   std::string q = "'" + std::string(name) + "'";
-  if (name.empty()) return Error::invalid("a skill name must not be empty");
-  if (name.size() > 100) return Error::invalid("skill name " + q + " is longer than 100 characters");
+  if (name.empty())
+    return Error::invalid("a skill name must not be empty", "a skill name is a Python identifier, such as move_block_next_to");
+  if (name.size() > 100)
+    return Error::invalid("skill name " + q + " is longer than 100 characters", "choose a shorter name");
   if (!ident_start(name[0]))
     return Error::invalid("invalid skill name " + q + ": it must start with a letter or '_'",
                           "a skill name is a Python identifier, such as move_block_next_to");
@@ -129,7 +131,9 @@ Status check_skill_name(std::string_view name) {
       return Error::invalid("invalid skill name " + q + ": character '" + std::string(1, c) + "' is not allowed",
                             "a skill name is a Python identifier: letters, digits and '_'");
   for (auto kw : k_python_keywords)
-    if (name == kw) return Error::invalid("invalid skill name " + q + ": it is a Python keyword");
+    if (name == kw)
+      return Error::invalid("invalid skill name " + q + ": it is a Python keyword",
+                            "a keyword cannot name a function; add a word, such as " + std::string(name) + "_block");
   return ok();
 }
 
@@ -207,6 +211,8 @@ Scene scene_from_json_at(const Json& j, const std::string& path) {
   check_format_version(f, k_scene_format, "scene");
   Scene s;
   s.name = f.opt_str("name");
+  if (!s.name.empty())
+    if (auto st = check_scene_name(s.name); !st) fail_at(f.sub("name"), st.error().message);
   const Json& objects = f.array("objects");
   for (size_t i = 0; i < objects.size(); ++i) {
     std::string p = f.sub("objects") + "[" + std::to_string(i) + "]";
@@ -293,12 +299,18 @@ Json to_json(const RepoConfig& c) {
 Result<RepoConfig> config_from_json(const Json& j, std::string_view source) {
   return guarded<RepoConfig>(source, [&] {
     Fields f(j, "$");
+    f.only({"format_version", "primitive_api", "simulator", "tolerances"});
     check_format_version(f, k_config_format, "repository configuration");
     RepoConfig c;
     c.primitive_api = f.str("primitive_api");
-    if (f.has("simulator")) c.simulator = f.object("simulator").opt_str("engine", "simbody");
+    if (f.has("simulator")) {
+      Fields sim = f.object("simulator");
+      sim.only({"engine"});
+      c.simulator = sim.opt_str("engine", "simbody");
+    }
     if (f.has("tolerances")) {
       Fields t = f.object("tolerances");
+      t.only({"xy_mm", "z_mm", "yaw_deg"});
       c.tolerance_xy_mm = t.opt_num("xy_mm", c.tolerance_xy_mm);
       c.tolerance_z_mm = t.opt_num("z_mm", c.tolerance_z_mm);
       c.tolerance_yaw_deg = t.opt_num("yaw_deg", c.tolerance_yaw_deg);
@@ -325,7 +337,9 @@ Status validate_record(std::string_view path, std::string_view text) {
     if (task_path(t.id) != path)
       return Error::invalid(std::string(path) + ": $.id: '" + t.id + "' does not match the file name");
   } else if (starts("scenes/") && ends(".json")) {
-    SKL_TRY_STATUS(scene_from_json(j, path));
+    SKL_TRY(Scene s, scene_from_json(j, path));
+    if (!s.name.empty() && scene_path(s.name) != path)
+      return Error::invalid(std::string(path) + ": $.name: '" + s.name + "' does not match the file name");
   }
   return ok();
 }

@@ -97,7 +97,7 @@ TEST_F(IndexTest, RebuiltEqualsIncrementalAfterMixedOperations) {
       {"revert a2@1", [&] { must(revert_skill(repo(), {"a2", "1"}, "")); }},
       {"rm d", [&] { must(remove_skill(repo(), "d", "")); }},
       {"undo rm", [&] { must(undo(repo())); }},
-      {"delete branch topic", [&] { must(Result<Ok>(delete_branch(repo(), "topic", false)), "delete branch"); }},
+      {"delete branch topic", [&] { must(delete_branch(repo(), "topic", false), "delete branch"); }},
       {"undo delete", [&] { must(undo(repo())); }},
       {"switch feature again", [&] { sw("feature"); }},
       {"edit d on feature", [&] { ed("d", "return 'feature d'"); }},
@@ -140,6 +140,33 @@ TEST_F(IndexTest, RebuiltEqualsIncrementalAfterMixedOperations) {
   EXPECT_TRUE(rep.problems.empty()) << rep.problems.front();
   must(rebuild_index(repo()));
   EXPECT_EQ(must(dump_index(repo())), before);
+}
+
+// The smallest case of the test above: a commit no ref reaches any more (undone) is not part of
+// the projection (FORMAT.md: "one row per commit reachable from branches …").
+TEST_F(IndexTest, UndoneCommitLeavesTheIndex) {
+  propose("a");
+  std::string undone = edit("a", "return 1").commit;
+  must(undo(repo()));
+  std::string incremental = incremental_dump();
+  EXPECT_EQ(incremental.find(undone), std::string::npos) << "the undone commit is still indexed";
+  EXPECT_EQ(incremental, rebuilt_dump()) << "first difference: " << first_difference(incremental, rebuilt_dump());
+  // Redo brings it back.
+  must(redo(repo()));
+  EXPECT_NE(incremental_dump().find(undone), std::string::npos);
+  EXPECT_EQ(incremental_dump(), rebuilt_dump());
+}
+
+TEST_F(IndexTest, DeletedBranchLeavesTheIndex) {
+  propose("a");
+  must(create_branch(repo(), "feature", ""));
+  must(switch_branch(repo(), "feature", false));
+  std::string only_there = edit("a", "return 'f'").commit;
+  must(switch_branch(repo(), "main", false));
+  ASSERT_TRUE(delete_branch(repo(), "feature", /*force=*/true));
+  std::string incremental = incremental_dump();
+  EXPECT_EQ(incremental.find(only_there), std::string::npos) << "a commit of the deleted branch is still indexed";
+  EXPECT_EQ(incremental, rebuilt_dump()) << "first difference: " << first_difference(incremental, rebuilt_dump());
 }
 
 TEST_F(IndexTest, DumpIsNotEmptyAndRecordsItsTip) {

@@ -164,8 +164,8 @@ TEST_F(MergeTest, ConflictChangesNoRefAndListsTheSkill) {
 
 TEST_F(MergeTest, ResolveWithEditAndContinue) {
   on("feature");
-  auto theirs = edit("a", "return 'theirs'");
-  edit("b", "return 'b-theirs'");
+  edit("a", "return 'theirs'");
+  auto theirs = edit("b", "return 'b-theirs'");
   on("main");
   auto ours = edit("a", "return 'ours'");
   ASSERT_EQ(must(merge(repo(), "feature", "")).outcome, MergeResult::Outcome::conflicts);
@@ -233,6 +233,31 @@ TEST_F(MergeTest, RemovedHereChangedThere) {
   EXPECT_EQ(r.conflicts[0].skill, "a");
   EXPECT_EQ(r.conflicts[0].reason, "removed here, changed on feature");
   EXPECT_EQ(view(), before);
+}
+
+TEST_F(MergeTest, TwoDifferentSkillsWithTheSameName) {
+  // Two people propose a skill of the same name on two branches: two ids, one name.
+  on("feature");
+  propose("x", "Theirs.");
+  std::string theirs_id = must(resolve_skill(repo(), {"x", ""})).id;
+  on("main");
+  propose("x", "Ours.");
+  std::string ours_id = must(resolve_skill(repo(), {"x", ""})).id;
+  ASSERT_NE(ours_id, theirs_id);
+  View before = view();
+  auto r = must(merge(repo(), "feature", ""));
+  ASSERT_EQ(r.outcome, MergeResult::Outcome::conflicts);
+  ASSERT_EQ(r.conflicts.size(), 1u);
+  EXPECT_EQ(r.conflicts[0].skill, "x");
+  EXPECT_EQ(r.conflicts[0].reason, "two skills are named 'x'");
+  EXPECT_EQ(view(), before);
+  // No edit can give two skills one name, so none is taken as a resolution (one skill would be lost).
+  EXPECT_TRUE(fails_with(edit_skill(repo(), "x", skill_source("x", "return 'mine'"), "", std::nullopt), ErrorKind::conflict,
+                         "two skills are named 'x'"));
+  EXPECT_TRUE(fails_with(merge_continue(repo(), ""), ErrorKind::conflict, "unresolved conflicts remain: x"));
+  ASSERT_TRUE(merge_abort(repo()));
+  EXPECT_EQ(view(), before);
+  EXPECT_EQ(must(resolve_skill(repo(), {"x", ""})).id, ours_id);
 }
 
 TEST_F(MergeTest, Errors) {

@@ -55,8 +55,9 @@ TEST_F(OpLogTest, UndoTwiceGoesTwoStepsBackAndRedoReapplies) {
   EXPECT_EQ(u1.changes[0].after, v1.commit);
   EXPECT_EQ(read_file(dir() + "/skills/pick.py"), skill_source("pick", "return 1")) << "working tree follows";
 
+  std::string first_edit_op = must(op_log(repo(), 0))[2].id;  // undo, edit 2, edit 1, …
   auto u2 = must(undo(repo()));
-  EXPECT_EQ(u2.undone.id, must(op_log(repo(), 0))[2].id) << "the second undo reverses the operation before";
+  EXPECT_EQ(u2.undone.id, first_edit_op) << "the second undo reverses the operation before";
   std::string propose_commit = parents_of(v1.commit)[0];
   EXPECT_EQ(head(), propose_commit);
   EXPECT_EQ(source_now("pick"), skill_source("pick", "..."));
@@ -127,8 +128,13 @@ TEST_F(OpLogTest, UndoRefusesWhenTheRefMovedSince) {
   auto g = git("commit -q -a -m 'by hand'");
   ASSERT_EQ(g.exit_code, 0) << g.output;
   std::string by_hand = head();
-  // Redo would overwrite the plain-git commit: refused.
-  EXPECT_TRUE(fails_with(redo(repo()), ErrorKind::conflict, "refs/heads/main has moved since"));
+  // Redo would overwrite the plain-git commit: refused (the reconciled commit is a new operation,
+  // which clears redo; or, read before reconciling, main has moved since).
+  auto r = redo(repo());
+  ASSERT_FALSE(r) << "redo overwrote a plain-git commit";
+  EXPECT_TRUE(fails_with(r, ErrorKind::invalid, "nothing to redo") ||
+              fails_with(r, ErrorKind::conflict, "refs/heads/main has moved since"))
+      << r.error().message;
   EXPECT_EQ(head(), by_hand);
   // The plain-git commit is reconciled into the log as an operation of its own.
   auto ops = must(op_log(repo(), 0));

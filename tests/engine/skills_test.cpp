@@ -284,6 +284,20 @@ TEST_F(SkillsTest, RevertAfterRenameUsesTheCurrentName) {
   EXPECT_FALSE(file_at("skills/pick.py"));
 }
 
+TEST_F(SkillsTest, RevertRestoresARemovedSkillUnderTheNameItWasRemovedWith) {
+  propose("pick");
+  edit("pick", "return 1");
+  must(move_skill(repo(), "pick", "grab", ""));
+  std::string id = show("grab").id;
+  must(remove_skill(repo(), "grab", ""));
+  must(revert_skill(repo(), {"grab", ""}, ""));
+  SkillVersion back = show("grab");
+  EXPECT_EQ(back.id, id);
+  EXPECT_EQ(back.name, "grab");
+  EXPECT_EQ(*file_at("skills/grab.py"), skill_source("grab", "return 1"));
+  EXPECT_FALSE(file_at("skills/pick.py"));
+}
+
 TEST_F(SkillsTest, RevertRefusals) {
   propose("pick");
   EXPECT_TRUE(fails_with(revert_skill(repo(), {"pick", ""}, ""), ErrorKind::invalid, "has no earlier version"));
@@ -322,6 +336,25 @@ TEST_F(SkillsTest, ResolveByCommitBranchAndVersion) {
   EXPECT_TRUE(fails_with(resolve_skill(repo(), {"nosuch", ""}), ErrorKind::not_found, "no skill named 'nosuch'"));
   std::string init_commit = parents_of(parents_of(parents_of(v2.commit)[0])[0])[0];
   EXPECT_TRUE(fails_with(resolve_skill(repo(), {"pick", init_commit}), ErrorKind::not_found, "did not exist at"));
+}
+
+TEST_F(SkillsTest, ResolveASkillThatExistsOnlyOnAnotherBranch) {
+  propose("pick");
+  must(create_branch(repo(), "feature", ""));
+  must(switch_branch(repo(), "feature", false));
+  propose("place");
+  auto on_feature = edit("place", "return 'f'");
+  must(move_skill(repo(), "pick", "grab", ""));
+  must(switch_branch(repo(), "main", false));
+  SkillVersion place = show("place@feature");
+  EXPECT_EQ(place.name, "place");
+  EXPECT_EQ(place.source, skill_source("place", "return 'f'"));
+  EXPECT_EQ(place.commit, ref("refs/heads/feature"));
+  EXPECT_EQ(show("place@" + on_feature.commit).source, skill_source("place", "return 'f'"));
+  EXPECT_EQ(show("grab@feature").id, show("pick").id) << "renamed on the other branch";
+  // Without a revision, the current branch decides.
+  EXPECT_TRUE(fails_with(resolve_skill(repo(), {"place", ""}), ErrorKind::not_found, "no skill named 'place'"));
+  EXPECT_TRUE(fails_with(resolve_skill(repo(), {"nosuch", "feature"}), ErrorKind::not_found, "no skill named 'nosuch'"));
 }
 
 TEST_F(SkillsTest, ResolveReportsCallsAndCallers) {

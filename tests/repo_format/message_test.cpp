@@ -82,6 +82,14 @@ TEST(FormatMessage, BodyTrimmedAtBothEnds) {
   EXPECT_EQ(format_message(m), "s\n\nbody text\n\nSkl-Event: edit\n");
 }
 
+TEST(FormatMessage, FirstBodyLineKeepsItsIndentation) {
+  CommitMessage m;
+  m.subject = "s";
+  m.body = "\n  \n    indented code\nplain";
+  EXPECT_EQ(format_message(m), "s\n\n    indented code\nplain\n");
+  EXPECT_EQ(parse_message(format_message(m)).body, "    indented code\nplain");
+}
+
 TEST(FormatMessage, MultiLineValuesAreFolded) {
   CommitMessage m;
   m.subject = "s";
@@ -197,6 +205,10 @@ TEST(GitInterpretTrailers, AgreesWithParseMessageOnAwkwardBodies) {
       "trailing spaces   ",
       "---\nlooks like a patch separator",
       "text\n--- a/skills/x.py\n+++ b/skills/x.py",
+      "tab\n---\tafter",
+      "  ---  \nindented divider",
+      "# ------------------------ >8 ------------------------\nscissors",
+      "----\nfour dashes are not a divider",
   };
   for (const char* body : bodies) {
     CommitMessage m;
@@ -209,7 +221,20 @@ TEST(GitInterpretTrailers, AgreesWithParseMessageOnAwkwardBodies) {
     EXPECT_EQ(git_trailers(text), m.trailers);
     CommitMessage back = parse_message(text);
     EXPECT_EQ(back.trailers, m.trailers);
+    std::string want = body;
+    while (!want.empty() && (want.back() == ' ' || want.back() == '\n')) want.pop_back();
+    EXPECT_EQ(back.body, want) << "the user's text round-trips";
+    EXPECT_EQ(format_message(back), text);
   }
+}
+
+TEST(GitInterpretTrailers, DividerLinesInTheBodyAreIndentedForGit) {
+  CommitMessage m;
+  m.subject = "correct pick: see below";
+  m.body = "before\n---\nafter";
+  m.add(k_trailer_event, "correct");
+  EXPECT_EQ(format_message(m), "correct pick: see below\n\nbefore\n ---\nafter\n\nSkl-Event: correct\n");
+  EXPECT_EQ(parse_message(format_message(m)).body, "before\n---\nafter");
 }
 
 TEST(EventKinds, KnownKinds) {

@@ -431,8 +431,8 @@ TEST(ValidateRecord, DispatchesByPath) {
   EXPECT_EQ(error_of(validate_record("scenes/table.json", meta)), "scenes/table.json: $.created: unknown field");
   EXPECT_EQ(error_of(validate_record("skl.json", scene)).find("skl.json: $."), 0u);
   EXPECT_EQ(error_of(validate_record(task_path(k_task_id), config)).find("tasks/"), 0u);
-  // Files that are not records are not read.
-  EXPECT_EQ(error_of(validate_record("README.md", "not json")), "ok");
+  // JSON files at paths that hold no record kind have no schema to check.
+  EXPECT_EQ(error_of(validate_record("notes/extra.json", "{\"anything\": [1]}")), "ok");
 }
 
 TEST(ValidateRecord, SyntaxErrorsNameThePath) {
