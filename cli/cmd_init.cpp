@@ -11,8 +11,9 @@ struct InitOptions {
 };
 
 int run_init(const InitOptions& o) {
+  // As git: with -C A, a relative DIR is inside A.
   std::string dir = o.dir;
-  if (globals().dir != "." && dir == ".") dir = globals().dir;
+  if (globals().dir != "." && !dir.empty() && dir[0] != '/') dir = globals().dir + "/" + dir;
   auto repo = engine::Repo::init(dir, op_context());
   if (!repo) return report(repo.error());
   print_warnings(*repo);

@@ -81,6 +81,17 @@ void RepoImpl::sync_workdir(const std::optional<git_oid>& old_head_tree, const g
   for (const auto* f : {&target, &recorded_files, &old_files})
     for (const auto& [p, id] : *f) paths.insert(p);
 
+  // Temp files of a write that was killed before its rename.
+  for (const char* dir : {"", "skills", "tasks", "scenes"}) {
+    std::error_code ec;
+    fs::path d = fs::path(workdir) / dir;
+    if (!fs::is_directory(d, ec)) continue;
+    for (auto it = fs::directory_iterator(d, ec); !ec && it != fs::directory_iterator(); it.increment(ec)) {
+      std::string name = it->path().filename().string();
+      if (name.size() > 8 && name.compare(name.size() - 8, 8, ".skl-tmp") == 0) fs::remove(it->path(), ec);
+    }
+  }
+
   std::vector<std::string> kept;
   for (const auto& p : paths) {
     auto t = target.find(p);
