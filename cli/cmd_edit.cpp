@@ -44,9 +44,10 @@ int run_edit(const EditOptions& o) {
     std::string dir = repo->git_dir() + "skl/edit/" + o.name + "/";
     auto t = edit_in_editor(initial, ".py", dir);
     if (!t) return report(t.error());
-    source = *t;
-    kept = dir + "EDIT.py";
+    source = t->text;
+    kept = t->path;
     if (source == initial) {
+      std::filesystem::remove(kept);
       note("nothing changed; no new revision of '" + o.name + "'");
       return 0;
     }

@@ -70,24 +70,32 @@ Result<std::string> read_input_file(const std::string& path) {
   return ss.str();
 }
 
-Result<std::string> edit_in_editor(const std::string& initial, const std::string& suffix, const std::string& keep_dir) {
+Result<EditedText> edit_in_editor(const std::string& initial, const std::string& suffix, const std::string& keep_dir) {
   const char* editor = std::getenv("VISUAL");
   if (!editor || !*editor) editor = std::getenv("EDITOR");
   if (!editor || !*editor) editor = "vi";
   std::error_code ec;
   fs::create_directories(keep_dir, ec);
-  std::string path = keep_dir + "EDIT" + suffix;
+  // A file of its own per session: the text of an edit that was refused (retry) or whose editor
+  // failed is kept there, and a second `skl edit` of the same skill must not overwrite it.
+  std::string templ = keep_dir + "EDIT-XXXXXX" + suffix;
+  int fd = ::mkstemps(templ.data(), static_cast<int>(suffix.size()));
+  if (fd < 0) return Error::environment("cannot create a file in '" + keep_dir + "': " + std::strerror(errno));
+  ::close(fd);
+  EditedText edited;
+  edited.path = templ;
   {
-    std::ofstream f(path, std::ios::trunc | std::ios::binary);
+    std::ofstream f(edited.path, std::ios::trunc | std::ios::binary);
     f << initial;
-    if (!f) return Error::environment("cannot write '" + path + "'");
+    if (!f) return Error::environment("cannot write '" + edited.path + "'");
   }
-  std::string cmd = std::string(editor) + " '" + path + "'";
+  std::string cmd = std::string(editor) + " '" + edited.path + "'";
   int rc = std::system(cmd.c_str());
   if (rc == -1 || !WIFEXITED(rc) || WEXITSTATUS(rc) != 0)
     return Error::failed("the editor '" + std::string(editor) + "' failed; nothing was changed",
-                         "your text is kept in " + path);
-  return read_input_file(path);
+                         "your text is kept in " + edited.path);
+  SKL_TRY(edited.text, read_input_file(edited.path));
+  return edited;
 }
 
 std::string short_oid(const std::string& oid, size_t n) { return oid.substr(0, n); }

@@ -47,8 +47,13 @@ void note(const std::string& message);
 
 // Reads a whole file ("-" = stdin); a clear error when it cannot.
 Result<std::string> read_input_file(const std::string& path);
-// Opens $VISUAL / $EDITOR (default vi) on `initial`; returns the edited text.
-Result<std::string> edit_in_editor(const std::string& initial, const std::string& suffix, const std::string& keep_dir);
+// Opens $VISUAL / $EDITOR (default vi) on `initial` in a new file under `keep_dir`; returns the
+// edited text and the file, which the caller removes once the text is safely committed.
+struct EditedText {
+  std::string text;
+  std::string path;
+};
+Result<EditedText> edit_in_editor(const std::string& initial, const std::string& suffix, const std::string& keep_dir);
 
 // Output helpers.
 std::string short_oid(const std::string& oid, size_t n = 10);

@@ -11,6 +11,40 @@
 #define SKL_VERSION "0.0.0"
 #endif
 
+namespace {
+
+// CLI11's messages in git's style (SPEC §3): lowercase, the offending word quoted.
+std::string parse_error_message(const CLI::App& app, const CLI::ParseError& e, int argc, char** argv) {
+  std::string what = e.what();
+  if (app.get_subcommands().empty()) {
+    // The first word that is not a global option names the command.
+    for (int i = 1; i < argc; ++i) {
+      std::string a = argv[i];
+      if (a == "-C") {
+        ++i;
+        continue;
+      }
+      if (a == "-h" || a == "--help" || a == "--version" || a.rfind("-C", 0) == 0) continue;
+      if (!a.empty() && a[0] == '-') return "unknown option '" + a + "'";
+      auto named = app.get_subcommands([&](const CLI::App* sub) { return sub->check_name(a); });
+      if (named.empty()) return "unknown command '" + a + "'";
+      break;
+    }
+    if (dynamic_cast<const CLI::RequiredError*>(&e)) return "no command given";
+  }
+  if (dynamic_cast<const CLI::ExtrasError*>(&e)) {
+    // "The following argument(s) was/were not expected: a b"
+    std::string args = what.substr(what.find(": ") + 2);
+    std::string first = args.substr(0, args.find(' '));
+    return (first.rfind("-", 0) == 0 ? "unknown option '" : "unexpected argument '") + first + "'";
+  }
+  if (!what.empty() && what[0] >= 'A' && what[0] <= 'Z' && !(what.size() > 1 && what[1] >= 'A' && what[1] <= 'Z'))
+    what[0] = static_cast<char>(what[0] - 'A' + 'a');
+  return what;
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
   using namespace skl::cli;
   std::signal(SIGPIPE, SIG_IGN);  // a closed pipe is handled where we write
@@ -39,10 +73,10 @@ int main(int argc, char** argv) {
   } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    std::string what = e.what();
-    std::fprintf(stderr, "error: %s\n", what.c_str());
     std::string cmd;
     for (const auto* sub : app.get_subcommands()) cmd = sub->get_name();
+    std::string what = parse_error_message(app, e, argc, argv);
+    std::fprintf(stderr, "error: %s\n", what.c_str());
     std::fprintf(stderr, "hint: see 'skl %s--help'\n", cmd.empty() ? "" : (cmd + " ").c_str());
     return 2;
   } catch (const skl::Fatal& e) {

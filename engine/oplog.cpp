@@ -97,7 +97,9 @@ void stacks(const std::vector<StoredOp>& ops, std::vector<size_t>& done, std::ve
       if (t < ops.size()) to.push_back(t);
     } else {
       done.push_back(i);
-      undone.clear();
+      // A reconcile only records a change made outside skl; it leaves the redo stack alone, so a
+      // redo that would overwrite that change is refused as "moved since" rather than forgotten.
+      if (k != "reconcile") undone.clear();
     }
   }
 }
@@ -107,16 +109,31 @@ std::string user_of(RepoImpl& r) {
   return std::string(sig->name) + " <" + sig->email + ">";
 }
 
-Result<UndoResult> apply_view_change(Repo& repo, const StoredOp& op, bool undoing) {
+// Undoes the last operation, or redoes the last undone one. The chain is read inside the
+// operation, under the writer lock and after write_op recorded any change made outside skl (plain
+// git, or a skl killed between its ref update and its op record): so undo takes back what really
+// happened last, and another writer cannot slip in between choosing the operation and reversing it.
+Result<UndoResult> undo_or_redo(Repo& repo, bool undoing) {
   RepoImpl& r = repo.impl();
   if (std::filesystem::exists(r.skl_dir + "merge.json"))
     return Error::conflict("a merge is in progress", "finish it with 'skl merge --continue' or 'skl merge --abort' first");
-  const View& from = undoing ? op.after : op.before;
-  const View& to = undoing ? op.before : op.after;
   UndoResult result;
-  result.undone = op.rec;
   std::string kind = undoing ? "undo" : "redo";
-  SKL_TRY_STATUS(r.write_op(kind, kind + " " + op.rec.description, [&](Writer& w) -> Status {
+  std::string description = kind, target;  // known once the body has read the chain
+  SKL_TRY_STATUS(r.write_op(kind, description, [&](Writer& w) -> Status {
+    auto chain = read_chain(r);
+    std::vector<size_t> done, undone;
+    stacks(chain, done, undone);
+    // The first operation (init or clone) created the repository: there is nothing before it.
+    if (undoing && done.size() <= 1) return Error::invalid("nothing to undo", "see 'skl op log'");
+    if (!undoing && undone.empty())
+      return Error::invalid("nothing to redo", "'skl redo' re-applies what 'skl undo' reversed");
+    const StoredOp& op = chain[undoing ? done.back() : undone.back()];
+    result.undone = op.rec;
+    description = kind + " " + op.rec.description;
+    target = op.rec.id;
+    const View& from = undoing ? op.after : op.before;
+    const View& to = undoing ? op.before : op.after;
     View now = r.read_view();
     for (const auto& ch : diff_views(from, to)) {
       std::string current = now.refs.count(ch.ref) ? now.refs.at(ch.ref) : "";
@@ -125,10 +142,10 @@ Result<UndoResult> apply_view_change(Repo& repo, const StoredOp& op, bool undoin
                                "see 'skl op log'");
     }
     for (const auto& ch : diff_views(from, to)) {
-      std::optional<git_oid> target, expected;
-      if (!ch.after.empty()) target = git::parse_oid(ch.after);
+      std::optional<git_oid> target_oid, expected;
+      if (!ch.after.empty()) target_oid = git::parse_oid(ch.after);
       if (!ch.before.empty()) expected = git::parse_oid(ch.before);
-      SKL_TRY_STATUS(w.set_ref(ch.ref, target, expected, kind + ": " + op.rec.description));
+      SKL_TRY_STATUS(w.set_ref(ch.ref, target_oid, expected, kind + ": " + op.rec.description));
       result.changes.push_back(ch);
     }
     if (from.head != to.head && !to.head.empty()) {
@@ -136,7 +153,7 @@ Result<UndoResult> apply_view_change(Repo& repo, const StoredOp& op, bool undoin
       else if (auto id = git::parse_oid(to.head)) git::check(git_repository_set_head_detached(r.raw(), &*id), "moving HEAD");
     }
     return ok();
-  }, op.rec.id));
+  }, target));
   return result;
 }
 
@@ -185,21 +202,8 @@ Result<std::vector<OpRecord>> op_log(Repo& repo, size_t limit) {
   return out;
 }
 
-Result<UndoResult> undo(Repo& repo) {
-  auto chain = read_chain(repo.impl());
-  std::vector<size_t> done, undone;
-  stacks(chain, done, undone);
-  // The first operation (init or clone) created the repository: there is nothing before it.
-  if (done.size() <= 1) return Error::invalid("nothing to undo", "see 'skl op log'");
-  return apply_view_change(repo, chain[done.back()], true);
-}
+Result<UndoResult> undo(Repo& repo) { return undo_or_redo(repo, true); }
 
-Result<UndoResult> redo(Repo& repo) {
-  auto chain = read_chain(repo.impl());
-  std::vector<size_t> done, undone;
-  stacks(chain, done, undone);
-  if (undone.empty()) return Error::invalid("nothing to redo", "'skl redo' re-applies what 'skl undo' reversed");
-  return apply_view_change(repo, chain[undone.back()], false);
-}
+Result<UndoResult> redo(Repo& repo) { return undo_or_redo(repo, false); }
 
 }  // namespace skl::engine

@@ -7,6 +7,8 @@
 #include <filesystem>
 #include <thread>
 
+#include <git2/sys/repository.h>
+
 #include "engine/index.h"
 #include "engine/lock.h"
 #include "engine/repo_impl.h"
@@ -22,6 +24,17 @@ std::string with_slash(std::string s) {
 }
 
 constexpr const char* k_ops_ref = "refs/skl/ops";
+
+// Before retrying a ref update that failed on a lock: libgit2 1.5's refdb_fs drops a packed ref
+// from its in-memory packed-refs cache before it tries to take packed-refs.lock, and keeps it
+// dropped when that fails, so a retried delete of a packed branch "succeeds" without rewriting
+// packed-refs and the branch lives on. A fresh refdb reads packed-refs from disk again.
+void reopen_refdb(git_repository* repo) {
+  git_refdb* db = nullptr;
+  if (git_refdb_open(&db, repo) < 0) return;  // keep the old one; the retry reports any error
+  git_repository_set_refdb(repo, db);
+  git_refdb_free(db);
+}
 
 }  // namespace
 
@@ -80,10 +93,16 @@ static Result<std::unique_ptr<RepoImpl>> wrap(git_repository* raw, const OpConte
   impl->workdir = with_slash(git_repository_workdir(raw));
   impl->git_dir = with_slash(git_repository_path(raw));
   impl->skl_dir = impl->git_dir + "skl/";
-  std::error_code ec;
-  fs::create_directories(impl->skl_dir, ec);
-  if (ec) return Error::environment("cannot create '" + impl->skl_dir + "': " + ec.message());
   return impl;
+}
+
+// .git/skl/ holds the writer lock, the index and the working-tree record. Created only once the
+// repository is known to be a skl one: opening a plain git repository must leave it as it was.
+static Status ensure_skl_dir(const RepoImpl& impl) {
+  std::error_code ec;
+  fs::create_directories(impl.skl_dir, ec);
+  if (ec) return Error::environment("cannot create '" + impl.skl_dir + "': " + ec.message());
+  return ok();
 }
 
 Result<Repo> Repo::init(const std::string& dir, const OpContext& ctx) {
@@ -102,6 +121,7 @@ Result<Repo> Repo::init(const std::string& dir, const OpContext& ctx) {
   int rc = git_repository_init_ext(&raw, p.c_str(), &opts);
   if (rc < 0) return git::error_from(rc, ErrorKind::environment, "cannot create a repository in '" + p.string() + "'");
   SKL_TRY(auto impl, wrap(raw, ctx));
+  SKL_TRY_STATUS(ensure_skl_dir(*impl));
 
   format::CommitMessage msg;
   msg.subject = "init skill repository";
@@ -134,6 +154,7 @@ Result<Repo> Repo::open(const std::string& start_dir, const OpContext& ctx) {
   if (!git::blob_id_at(t.get(), format::k_config_path))
     return Error::invalid("'" + impl->workdir + "' is a git repository but not a skl repository (no skl.json at HEAD)",
                           "run 'skl init' in a new directory to start a skill repository");
+  SKL_TRY_STATUS(ensure_skl_dir(*impl));
   return Repo(std::move(impl));
 }
 
@@ -342,6 +363,7 @@ Status Writer::set_ref(const std::string& name, const std::optional<git_oid>& ta
       // aged past what a live plain-git writer needs.
       std::this_thread::sleep_for(std::chrono::milliseconds(50));
       remove_stale_git_locks(m_r.git_dir, 1000);
+      reopen_refdb(m_r.raw());
       continue;
     }
     if (rc == GIT_EMODIFIED || rc == GIT_EEXISTS)
@@ -352,9 +374,18 @@ Status Writer::set_ref(const std::string& name, const std::optional<git_oid>& ta
 }
 
 Status Writer::set_head(const std::string& branch_ref) {
-  int rc = git_repository_set_head(m_r.raw(), branch_ref.c_str());
-  if (rc < 0) return git::error_from(rc, ErrorKind::environment, "cannot point HEAD at '" + branch_ref + "'");
-  return ok();
+  for (int attempt = 0;; ++attempt) {
+    int rc = git_repository_set_head(m_r.raw(), branch_ref.c_str());
+    if (rc == 0) return ok();
+    if (rc == GIT_ELOCKED && attempt < 100) {
+      // HEAD.lock left by a killed process (see set_ref).
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      remove_stale_git_locks(m_r.git_dir, 1000);
+      reopen_refdb(m_r.raw());
+      continue;
+    }
+    return git::error_from(rc, ErrorKind::environment, "cannot point HEAD at '" + branch_ref + "'");
+  }
 }
 
 // ---- the write path ---------------------------------------------------------------------------

@@ -78,7 +78,9 @@ struct RepoImpl {
 
   // Runs `fn` as one operation under the writer lock. `fn` moves refs through the Writer; after it
   // succeeds the operation is recorded in the op log (refs/skl/ops), the index is updated and the
-  // working tree follows HEAD. `kind` and `description` go into the op record.
+  // working tree follows HEAD. `kind` and `description` go into the op record; `description` and
+  // `undoes` are read only after `fn` returned, so the body may fill them in (undo learns which
+  // operation it reverses only under the lock).
   Status write_op(const std::string& kind, const std::string& description, const std::function<Status(Writer&)>& fn,
                   const std::string& undoes = {});
   // The op log part of write_op, exposed for undo/redo.

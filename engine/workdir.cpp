@@ -6,11 +6,14 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <set>
+#include <thread>
 
+#include "engine/lock.h"
 #include "engine/repo_impl.h"
 
 namespace skl::engine {
@@ -128,12 +131,18 @@ void RepoImpl::sync_workdir(const std::optional<git_oid>& old_head_tree, const g
     }
   }
 
-  // The git index follows HEAD so plain `git status` shows only the user's own changes.
+  // The git index follows HEAD so plain `git status` shows only the user's own changes. An
+  // index.lock left by a killed process is taken over once it is stale (as in Writer::set_ref).
   git_index* raw_index = nullptr;
   if (git_repository_index(&raw_index, raw()) == 0) {
     git::Index idx(raw_index);
     git::Tree t = git::lookup_tree(raw(), target_tree);
-    if (git_index_read_tree(idx.get(), t.get()) == 0) git_index_write(idx.get());
+    if (git_index_read_tree(idx.get(), t.get()) == 0) {
+      for (int attempt = 0; git_index_write(idx.get()) == GIT_ELOCKED && attempt < 100; ++attempt) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+        remove_stale_git_locks(git_dir, 1000);
+      }
+    }
   }
   write_atomically(skl_dir + "workdir", git::hex(target_tree) + "\n");
   for (const auto& p : kept)
