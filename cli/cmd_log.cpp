@@ -5,6 +5,7 @@
 #include "cli/common.h"
 #include "cli/graph.h"
 #include "engine/history.h"
+#include "repo_format/records.h"
 #include "repo_format/json_io.h"
 
 namespace skl::cli {
@@ -13,6 +14,7 @@ namespace {
 struct LogOptions {
   std::string skill, event, branch;
   bool oneline = false, graph = false, json = false;
+  bool skill_given = false;  // `skl log ""` names a skill (an invalid one), it is not `skl log`
   size_t limit = 0;
 };
 
@@ -26,6 +28,8 @@ size_t abbrev_length(int64_t commits) {
 int run_log(const LogOptions& o) {
   auto repo = open_repo();
   if (!repo) return report(repo.error());
+  if (o.skill_given)
+    if (auto st = format::check_skill_name(o.skill); !st) return report(st.error());
   engine::LogRequest req{o.skill, o.event, o.branch, o.limit, !o.oneline || o.json};
   auto res = engine::log(*repo, req);
   if (!res) return report(res.error());
@@ -54,7 +58,8 @@ int run_log(const LogOptions& o) {
     std::string decoration = r.oid == res->head ? " (" + colored("HEAD -> " + branch, "\033[36m", c) + ")" : "";
     if (o.oneline) {
       text += prefix;
-      text += colored(r.oid.substr(0, abbrev), "\033[33m", c);
+      if (c) text += colored(r.oid.substr(0, abbrev), "\033[33m", c);
+      else text.append(r.oid, 0, abbrev);
       text += decoration;
       text += ' ';
       text += r.subject;
@@ -106,7 +111,8 @@ int run_log(const LogOptions& o) {
 void setup_log(CLI::App& app) {
   auto o = std::make_shared<LogOptions>();
   auto* cmd = add_command(app, "log", "Show the event history of the branch or of one skill", o, run_log);
-  cmd->add_option("SKILL", o->skill, "Only events that changed this skill (followed across renames)");
+  cmd->add_option("SKILL", o->skill, "Only events that changed this skill (followed across renames)")
+      ->each([o](const std::string&) { o->skill_given = true; });
   cmd->add_option("--event", o->event, "Only events of this kind (propose, edit, accept, revert, merge, mv, rm …)")->type_name("KIND");
   cmd->add_option("--branch", o->branch, "Show this branch instead of the current one")->type_name("NAME");
   cmd->add_flag("--oneline", o->oneline, "One line per event: abbreviated commit and subject");

@@ -1,13 +1,16 @@
 #include "engine/index.h"
 
 #include <sqlite3.h>
+#include <sys/mman.h>
 
 #include <algorithm>
+#include <cstring>
 #include <filesystem>
 #include <map>
 #include <set>
 #include <sstream>
 #include <unordered_map>
+#include <unordered_set>
 
 #include "engine/repo_impl.h"
 
@@ -71,8 +74,18 @@ class Stmt {
     sqlite3_clear_bindings(m_s);
   }
   std::string text(int col) const {
+    auto v = view(col);
+    return std::string(v.data(), v.size());
+  }
+  // Valid until the next step() or reset().
+  std::string_view view(int col) const {
     auto* p = reinterpret_cast<const char*>(sqlite3_column_text(m_s, col));
-    return p ? std::string(p, static_cast<size_t>(sqlite3_column_bytes(m_s, col))) : std::string();
+    if (!p) return {};
+    return {p, static_cast<size_t>(sqlite3_column_bytes(m_s, col))};
+  }
+  void text_to(int col, std::string& out) const {
+    auto v = view(col);
+    out.assign(v.data(), v.size());
   }
   int64_t integer(int col) const { return sqlite3_column_int64(m_s, col); }
 
@@ -81,20 +94,19 @@ class Stmt {
   sqlite3_stmt* m_s = nullptr;
 };
 
-std::vector<std::string> split(const std::string& s, char sep) {
-  std::vector<std::string> out;
-  if (s.empty()) return out;
-  std::string cur;
-  for (char c : s) {
-    if (c == sep) {
-      out.push_back(cur);
-      cur.clear();
-    } else {
-      cur.push_back(c);
+// "a b c" → {"a", "b", "c"}; "" → {}. Appends to `out`, one allocation per part at most.
+void split_into(const char* s, size_t n, char sep, std::vector<std::string>& out) {
+  if (n == 0) return;
+  const char* end = s + n;
+  for (;;) {
+    const char* p = static_cast<const char*>(std::memchr(s, sep, static_cast<size_t>(end - s)));
+    if (!p) {
+      out.emplace_back(s, end);
+      return;
     }
+    out.emplace_back(s, p);
+    s = p + 1;
   }
-  out.push_back(cur);
-  return out;
 }
 
 std::string join(const std::vector<std::string>& v, char sep) {
@@ -114,31 +126,121 @@ struct SkillEntryPair {
   std::optional<git_oid> py, json;
 };
 
-std::map<std::string, SkillEntryPair> skill_entries(git_repository* repo, const std::optional<git_oid>& sub) {
-  std::map<std::string, SkillEntryPair> out;
-  if (!sub) return out;
-  git::Tree t = git::lookup_tree(repo, *sub);
-  size_t n = git_tree_entrycount(t.get());
-  for (size_t i = 0; i < n; ++i) {
-    const git_tree_entry* e = git_tree_entry_byindex(t.get(), i);
-    if (git_tree_entry_type(e) != GIT_OBJECT_BLOB) continue;
-    std::string name = git_tree_entry_name(e);
-    if (name.size() > 3 && name.compare(name.size() - 3, 3, ".py") == 0)
-      out[name.substr(0, name.size() - 3)].py = *git_tree_entry_id(e);
-    else if (name.size() > 5 && name.compare(name.size() - 5, 5, ".json") == 0)
-      out[name.substr(0, name.size() - 5)].json = *git_tree_entry_id(e);
+// A skills/ tree with its entries read out once: each tree is compared twice (with its parent's
+// and with its child's), and the comparison then runs on plain memory, not on accessor calls.
+struct FlatTree {
+  struct Entry {
+    const unsigned char* id;  // GIT_OID_RAWSZ bytes, owned by `tree`
+    const char* name;
+    bool is_tree, is_blob;
+  };
+  const git_tree* tree = nullptr;
+  std::vector<Entry> entries;
+
+  void assign(const git_tree* t) {
+    tree = t;
+    entries.clear();
+    size_t n = git_tree_entrycount(t);
+    entries.reserve(n);
+    for (size_t i = 0; i < n; ++i) {
+      const git_tree_entry* e = git_tree_entry_byindex(t, i);
+      git_object_t type = git_tree_entry_type(e);
+      entries.push_back({git_tree_entry_id(e)->id, git_tree_entry_name(e), type == GIT_OBJECT_TREE, type == GIT_OBJECT_BLOB});
+    }
   }
+};
+
+// The stem of skills/<stem>.py or skills/<stem>.json, empty for any other entry.
+std::string_view skill_stem(const FlatTree::Entry& e) {
+  if (!e.is_blob) return {};
+  std::string_view name = e.name;
+  if (name.size() > 3 && name.substr(name.size() - 3) == ".py") return name.substr(0, name.size() - 3);
+  if (name.size() > 5 && name.substr(name.size() - 5) == ".json") return name.substr(0, name.size() - 5);
+  return {};
+}
+
+// git's order of tree entries (base_name_compare): a tree sorts as if its name ended in '/'.
+int tree_order(const FlatTree::Entry& a, const FlatTree::Entry& b) {
+  auto* pa = reinterpret_cast<const unsigned char*>(a.name);
+  auto* pb = reinterpret_cast<const unsigned char*>(b.name);
+  while (*pa && *pa == *pb) ++pa, ++pb;
+  unsigned ca = *pa ? *pa : a.is_tree ? '/' : 0;
+  unsigned cb = *pb ? *pb : b.is_tree ? '/' : 0;
+  return ca < cb ? -1 : ca > cb ? 1 : 0;
+}
+
+bool same_entry(const FlatTree::Entry& a, const FlatTree::Entry& b) {
+  return std::memcmp(a.id, b.id, GIT_OID_RAWSZ) == 0 && std::strcmp(a.name, b.name) == 0 && a.is_tree == b.is_tree &&
+         a.is_blob == b.is_blob;
+}
+
+// Stems whose .py or .json blob may differ between two skills/ trees, sorted: one pass over both
+// entry lists (git keeps them sorted), instead of a map of every entry of both trees per commit.
+// Every entry is either paired with an identical one (same name, type and id) or its stem is
+// listed, so no change is missed even in a tree that is not sorted; the caller compares each
+// listed stem by name and skips the unchanged ones.
+std::vector<std::string> changed_stems(const FlatTree* before, const FlatTree* after) {
+  static const std::vector<FlatTree::Entry> k_none;
+  const auto& b = before ? before->entries : k_none;
+  const auto& a = after ? after->entries : k_none;
+  std::vector<std::string> out;
+  size_t i = 0, j = 0;
+  auto note = [&](const FlatTree::Entry& e) {
+    std::string_view stem = skill_stem(e);
+    if (!stem.empty()) out.emplace_back(stem);
+  };
+  while (i < b.size() && j < a.size()) {
+    if (same_entry(b[i], a[j])) {
+      ++i, ++j;
+      continue;
+    }
+    int c = tree_order(b[i], a[j]);
+    if (c <= 0) note(b[i++]);
+    if (c >= 0) note(a[j++]);
+  }
+  for (; i < b.size(); ++i) note(b[i]);
+  for (; j < a.size(); ++j) note(a[j]);
+  std::sort(out.begin(), out.end());
+  out.erase(std::unique(out.begin(), out.end()), out.end());
   return out;
 }
 
-std::string skill_id_of(git_repository* repo, const std::optional<git_oid>& json_blob) {
+std::optional<git_oid> blob_named(const FlatTree* t, const std::string& name) {
+  if (!t) return std::nullopt;
+  const git_tree_entry* e = git_tree_entry_byname(t->tree, name.c_str());
+  if (!e || git_tree_entry_type(e) != GIT_OBJECT_BLOB) return std::nullopt;
+  return *git_tree_entry_id(e);
+}
+
+struct OidHash {
+  size_t operator()(const git_oid& id) const {
+    size_t h;
+    std::memcpy(&h, id.id, sizeof h);  // a SHA-1 is already uniformly distributed
+    return h;
+  }
+};
+struct OidEq {
+  bool operator()(const git_oid& a, const git_oid& b) const { return git_oid_equal(&a, &b); }
+};
+
+// Skill ids by skills/<name>.json blob: a record is parsed once however many commits carry it.
+using IdCache = std::unordered_map<git_oid, std::string, OidHash, OidEq>;
+
+std::string skill_id_of(git_repository* repo, const std::optional<git_oid>& json_blob, IdCache& cache) {
   if (!json_blob) return {};
+  auto hit = cache.find(*json_blob);
+  if (hit != cache.end()) return hit->second;
+  std::string id;
   auto j = format::Json::parse(git::read_blob(repo, *json_blob), nullptr, false);
-  if (j.is_discarded() || !j.is_object()) return {};
-  auto it = j.find("id");
-  if (it == j.end() || !it->is_string()) return {};
-  std::string id = it->get<std::string>();
-  return format::is_skill_id(id) ? id : std::string();
+  if (!j.is_discarded() && j.is_object()) {
+    auto it = j.find("id");
+    if (it != j.end() && it->is_string()) {
+      id = it->get<std::string>();
+      if (!format::is_skill_id(id)) id.clear();
+    }
+  }
+  cache.emplace(*json_blob, id);
+  return id;
 }
 
 bool same(const std::optional<git_oid>& a, const std::optional<git_oid>& b) {
@@ -151,35 +253,29 @@ struct Touch {
   bool source_changed = false;
 };
 
-// What a commit did to skills/ relative to its first parent, by stable id.
-std::vector<Touch> touches_between(git_repository* repo, const std::optional<git_oid>& parent_sub,
-                                   const std::optional<git_oid>& sub) {
+// What a commit did to skills/ relative to its first parent, by stable id. `before` and `after`
+// are the two skills/ trees (null when there is none).
+std::vector<Touch> touches_between(git_repository* repo, const FlatTree* before, const FlatTree* after, IdCache& ids) {
   std::vector<Touch> out;
-  if (same(parent_sub, sub)) return out;
-  auto before = skill_entries(repo, parent_sub);
-  auto after = skill_entries(repo, sub);
-  std::set<std::string> stems;
-  for (const auto& [k, v] : before) stems.insert(k);
-  for (const auto& [k, v] : after) stems.insert(k);
   struct Side {
     std::string stem, id;
     std::optional<git_oid> py;
   };
   std::vector<Side> removed, added;  // stems whose id left or arrived
-  for (const auto& stem : stems) {
-    auto b = before.find(stem);
-    auto a = after.find(stem);
-    if (b != before.end() && a != after.end() && same(b->second.py, a->second.py) && same(b->second.json, a->second.json))
-      continue;
-    std::string id_b = b == before.end() ? "" : skill_id_of(repo, b->second.json);
-    std::string id_a = a == after.end() ? "" : skill_id_of(repo, a->second.json);
+  for (const auto& stem : changed_stems(before, after)) {
+    SkillEntryPair b{blob_named(before, stem + ".py"), blob_named(before, stem + ".json")};
+    SkillEntryPair a{blob_named(after, stem + ".py"), blob_named(after, stem + ".json")};
+    bool has_b = b.py || b.json, has_a = a.py || a.json;
+    if (has_b && has_a && same(b.py, a.py) && same(b.json, a.json)) continue;
+    std::string id_b = has_b ? skill_id_of(repo, b.json, ids) : "";
+    std::string id_a = has_a ? skill_id_of(repo, a.json, ids) : "";
     if (!id_b.empty() && id_b == id_a) {
-      bool changed = !same(b->second.py, a->second.py);
-      out.push_back({id_a, stem, "", changed ? "modified" : "meta", a->second.py ? git::hex(*a->second.py) : "", changed});
+      bool changed = !same(b.py, a.py);
+      out.push_back({id_a, stem, "", changed ? "modified" : "meta", a.py ? git::hex(*a.py) : "", changed});
       continue;
     }
-    if (!id_b.empty()) removed.push_back({stem, id_b, b->second.py});
-    if (!id_a.empty()) added.push_back({stem, id_a, a->second.py});
+    if (!id_b.empty()) removed.push_back({stem, id_b, b.py});
+    if (!id_a.empty()) added.push_back({stem, id_a, a.py});
   }
   for (const auto& a : added) {
     auto r = std::find_if(removed.begin(), removed.end(), [&](const Side& s) { return s.id == a.id; });
@@ -193,6 +289,68 @@ std::vector<Touch> touches_between(git_repository* repo, const std::optional<git
   }
   for (const auto& r : removed) out.push_back({r.id, r.stem, "", "removed", "", true});
   return out;
+}
+
+// The last two skills/ trees read: in a linear history a commit's parent tree is the tree read
+// for the commit before it, so each tree is read once.
+class TreeCache {
+ public:
+  explicit TreeCache(git_repository* repo) : m_repo(repo) {}
+  const FlatTree* get(const std::optional<git_oid>& id) {
+    if (!id) return nullptr;
+    for (int i = 0; i < 2; ++i) {
+      if (m_slots[i].tree && git_oid_equal(&m_slots[i].id, &*id)) {
+        m_next = 1 - i;  // least recently used goes first
+        return &m_slots[i].flat;
+      }
+    }
+    Slot& victim = m_slots[m_next];
+    m_next = 1 - m_next;
+    victim.id = *id;
+    victim.tree = git::lookup_tree(m_repo, *id);
+    victim.flat.assign(victim.tree.get());
+    return &victim.flat;
+  }
+
+ private:
+  struct Slot {
+    git_oid id{};
+    git::Tree tree;
+    FlatTree flat;
+  };
+  git_repository* m_repo;
+  Slot m_slots[2];
+  int m_next = 0;
+};
+
+// Reading history for the index reads each object once, so two libgit2 defaults only cost:
+// hashing every object read to check it against its id (SHA-1DC over every tree of the history
+// was two thirds of a rebuild; git does not check on read either, `skl fsck` and `git fsck` do,
+// with the check on) and keeping every commit read in the object cache (memory that grows with
+// history and is never read again). Both are process-wide settings, restored when the walk ends.
+class ReadOnce {
+ public:
+  ReadOnce() {
+    git_libgit2_opts(GIT_OPT_ENABLE_STRICT_HASH_VERIFICATION, 0);
+    git_libgit2_opts(GIT_OPT_ENABLE_CACHING, 0);
+  }
+  ~ReadOnce() {
+    git_libgit2_opts(GIT_OPT_ENABLE_CACHING, 1);
+    git_libgit2_opts(GIT_OPT_ENABLE_STRICT_HASH_VERIFICATION, 1);
+  }
+  ReadOnce(const ReadOnce&) = delete;
+  ReadOnce& operator=(const ReadOnce&) = delete;
+};
+
+// A full log holds every row at once (LogRow is about 300 bytes, 30 MB for 100,000 commits), and
+// first touching fresh memory in 4 KB pages was the largest single cost of `skl log` on a virtual
+// machine: one page fault per 14 rows. Asking for 2 MB pages for that one block (only a hint;
+// nothing changes where transparent huge pages are off) took a third off building the rows.
+void advise_huge_pages(const void* p, size_t bytes) {
+  constexpr uintptr_t k_huge = uintptr_t{2} << 20;
+  auto begin = (reinterpret_cast<uintptr_t>(p) + k_huge - 1) & ~(k_huge - 1);
+  auto end = (reinterpret_cast<uintptr_t>(p) + bytes) & ~(k_huge - 1);
+  if (end > begin) madvise(reinterpret_cast<void*>(begin), end - begin, MADV_HUGEPAGE);
 }
 
 }  // namespace
@@ -302,6 +460,10 @@ void Index::open_or_create() {
     throw SqliteError(SQLITE_SCHEMA, "index: schema version " + std::to_string(version) + ", expected " +
                                          std::to_string(k_schema_version));
   exec(m_db, "PRAGMA journal_mode=WAL; PRAGMA synchronous=NORMAL;");
+  // Reads straight from the mapped file rather than copying every page through read(2) into a
+  // 2 MB cache that a 100,000-commit log overflows; the larger cache keeps a rebuild's B-tree
+  // inserts in memory. Both are limits, not allocations.
+  exec(m_db, "PRAGMA mmap_size=1073741824; PRAGMA cache_size=-65536;");
   if (version == 0) create_schema();
 }
 
@@ -339,8 +501,21 @@ void Index::update() {
         if (!indexed.count(name) || indexed[name] != oid) tips.push_back(oid);
       for (const auto& [name, oid] : indexed) hide.push_back(oid);
       index_commits(tips, hide);
+      // Commits no ref reaches any more (after undo, a deleted branch, a reset) leave the index,
+      // so it stays a function of the refs alone and equals a rebuild.
+      bool prune = false;
       for (const auto& [name, oid] : indexed)
-        if (!current.count(name)) drop_ref(name);
+        if (!current.count(name)) {
+          drop_ref(name);
+          prune = true;
+        }
+      for (const auto& [name, oid] : current) {
+        auto it = indexed.find(name);
+        if (it == indexed.end() || it->second == oid) continue;
+        auto old_id = git::parse_oid(it->second), new_id = git::parse_oid(oid);
+        if (!old_id || !new_id || git_graph_descendant_of(m_repo.raw(), &*new_id, &*old_id) != 1) prune = true;
+      }
+      if (prune) prune_unreachable(current);
       for (const auto& [name, oid] : current) {
         auto it = indexed.find(name);
         std::string old = it == indexed.end() ? "" : it->second;
@@ -355,7 +530,9 @@ void Index::update() {
         if (reach_ref(name)) update_tip_state(name, oid);
       }
       exec(m_db, "COMMIT");
+      m_new_ids = {};
     } catch (...) {
+      m_new_ids = {};
       sqlite3_exec(m_db, "ROLLBACK", nullptr, nullptr, nullptr);
       throw;
     }
@@ -371,9 +548,38 @@ void Index::update() {
   }
 }
 
+void Index::prune_unreachable(const std::map<std::string, std::string>& tips) {
+  git_repository* repo = m_repo.raw();
+  git_revwalk* raw = nullptr;
+  git::check(git_revwalk_new(&raw, repo), "walking history");
+  git::Revwalk walk(raw);
+  for (const auto& [name, oid] : tips)
+    if (auto id = git::parse_oid(oid)) git::check(git_revwalk_push(walk.get(), &*id), "walking history of " + name);
+  std::unordered_set<std::string> live;
+  git_oid id;
+  while (git_revwalk_next(&id, walk.get()) == 0) live.insert(git::hex(id));
+  std::vector<int64_t> dead;
+  {
+    Stmt all(m_db, "SELECT id, oid FROM commits");
+    while (all.step())
+      if (!live.count(all.text(1))) dead.push_back(all.integer(0));
+  }
+  if (dead.empty()) return;
+  // One pass over touches (keyed by skill first) rather than one scan per dead commit.
+  exec(m_db, "CREATE TEMP TABLE IF NOT EXISTS dead(id INTEGER PRIMARY KEY); DELETE FROM dead;");
+  {
+    Stmt ins(m_db, "INSERT INTO dead(id) VALUES(?1)");
+    for (int64_t d : dead) ins.bind(1, d).run();
+  }
+  exec(m_db, "DELETE FROM touches WHERE commit_id IN (SELECT id FROM dead); "
+             "DELETE FROM commits WHERE id IN (SELECT id FROM dead); DELETE FROM dead;");
+}
+
 void Index::index_commits(const std::vector<std::string>& tips, const std::vector<std::string>& hide) {
+  m_new_ids.clear();
   if (tips.empty()) return;
   git_repository* repo = m_repo.raw();
+  ReadOnce read_once;
   git_revwalk* raw = nullptr;
   git::check(git_revwalk_new(&raw, repo), "walking history");
   git::Revwalk walk(raw);
@@ -388,6 +594,11 @@ void Index::index_commits(const std::vector<std::string>& tips, const std::vecto
   }
 
   Stmt exists(m_db, "SELECT 1 FROM commits WHERE oid = ?1");
+  bool fresh = false;  // nothing indexed yet (a rebuild): no commit of the walk can be known
+  {
+    Stmt any(m_db, "SELECT NOT EXISTS(SELECT 1 FROM commits)");
+    fresh = any.step() && any.integer(0) == 1;
+  }
   Stmt ins(m_db,
            "INSERT INTO commits(oid, parents, author, email, time, tz, subject, body, trailers, event, skills) "
            "VALUES(?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11)");
@@ -395,33 +606,41 @@ void Index::index_commits(const std::vector<std::string>& tips, const std::vecto
              "INSERT OR REPLACE INTO touches(skill_id, commit_id, name, old_name, change, source, source_changed) "
              "VALUES(?1, ?2, ?3, ?4, ?5, ?6, ?7)");
   // skills/ subtree of commits seen in this walk, so a parent's tree is read once.
-  std::unordered_map<std::string, std::optional<git_oid>> skills_sub;
+  std::unordered_map<git_oid, std::optional<git_oid>, OidHash, OidEq> skills_sub;
   auto sub_of = [&](const git_oid& id) -> std::optional<git_oid> {
-    std::string h = git::hex(id);
-    auto it = skills_sub.find(h);
+    auto it = skills_sub.find(id);
     if (it != skills_sub.end()) return it->second;
     git::Commit c = git::lookup_commit(repo, id);
     git::Tree t = git::commit_tree(c.get());
     return git::subtree_id(t.get(), "skills");
   };
+  TreeCache trees(repo);
+  IdCache ids;
 
   git_oid id;
   while (git_revwalk_next(&id, walk.get()) == 0) {
     std::string h = git::hex(id);
-    exists.bind(1, h);
-    bool known = exists.step();
-    exists.reset();
+    bool known = false;
+    if (!fresh) {
+      exists.bind(1, h);
+      known = exists.step();
+      exists.reset();
+    }
     git::Commit c = git::lookup_commit(repo, id);
     git::Tree t = git::commit_tree(c.get());
     auto sub = git::subtree_id(t.get(), "skills");
-    skills_sub[h] = sub;
+    skills_sub[id] = sub;
     if (known) continue;
 
     std::vector<std::string> parents;
     for (unsigned i = 0; i < git_commit_parentcount(c.get()); ++i) parents.push_back(git::hex(*git_commit_parent_id(c.get(), i)));
     std::optional<git_oid> parent_sub;
     if (!parents.empty()) parent_sub = sub_of(*git_commit_parent_id(c.get(), 0));
-    auto touches = touches_between(repo, parent_sub, sub);
+    std::vector<Touch> touches;
+    if (!same(parent_sub, sub)) {
+      const FlatTree* before = trees.get(parent_sub);
+      touches = touches_between(repo, before, trees.get(sub), ids);
+    }
 
     const git_signature* a = git_commit_author(c.get());
     format::CommitMessage m = format::parse_message(git_commit_message(c.get()));
@@ -442,6 +661,7 @@ void Index::index_commits(const std::vector<std::string>& tips, const std::vecto
         .bind(11, join(names, ','));
     ins.run();
     int64_t rowid = sqlite3_last_insert_rowid(m_db);
+    m_new_ids.emplace(std::move(h), rowid);
     for (const auto& tch : touches) {
       touch.bind(1, tch.skill_id)
           .bind(2, rowid)
@@ -486,10 +706,16 @@ void Index::update_reach(const std::string& ref, const std::string& old_tip, con
   Stmt ins(m_db, "INSERT INTO reach(ref, pos, commit_id) VALUES(?1, ?2, ?3)");
   git_oid id;
   while (git_revwalk_next(&id, walk.get()) == 0) {
-    find.bind(1, git::hex(id));
-    if (!find.step()) throw Fatal("index: commit " + git::hex(id) + " of " + ref + " was not indexed");
-    int64_t cid = find.integer(0);
-    find.reset();
+    std::string h = git::hex(id);
+    int64_t cid = 0;
+    if (auto it = m_new_ids.find(h); it != m_new_ids.end()) {
+      cid = it->second;
+    } else {
+      find.bind(1, h);
+      if (!find.step()) throw Fatal("index: commit " + h + " of " + ref + " was not indexed");
+      cid = find.integer(0);
+      find.reset();
+    }
     ins.bind(1, ref).bind(2, pos++).bind(3, cid);
     ins.run();
   }
@@ -609,35 +835,48 @@ std::vector<LogRow> Index::log(const LogQuery& q) {
   if (q.with_body) cols += ", c.body, c.trailers";
   std::string sql;
   if (!q.skill_id.empty())
+    // CROSS JOIN keeps this join order: the few touches of the skill, then their positions. Left
+    // to itself SQLite walks the whole branch in order to skip the sort, probing touches for every
+    // commit (0.6 s instead of milliseconds on 100,000 commits).
     sql = "SELECT " + cols +
-          " FROM touches t JOIN reach r ON r.ref = ?1 AND r.commit_id = t.commit_id"
-          " JOIN commits c ON c.id = t.commit_id WHERE t.skill_id = ?2";
+          " FROM touches t CROSS JOIN reach r ON r.ref = ?1 AND r.commit_id = t.commit_id"
+          " CROSS JOIN commits c ON c.id = t.commit_id WHERE t.skill_id = ?2";
   else
     sql = "SELECT " + cols + " FROM reach r JOIN commits c ON c.id = r.commit_id WHERE r.ref = ?1";
   if (!q.event.empty()) sql += " AND c.event = ?3";
   sql += " ORDER BY r.pos DESC";
   if (q.limit) sql += " LIMIT " + std::to_string(q.limit);
+  std::vector<LogRow> rows;
+  if (q.skill_id.empty() && q.event.empty()) {
+    Stmt len(m_db, "SELECT length FROM refs WHERE name = ?1");
+    len.bind(1, q.ref);
+    if (len.step()) {
+      auto n = static_cast<size_t>(std::max<int64_t>(len.integer(0), 0));
+      rows.reserve(q.limit ? std::min(n, q.limit) : n);
+      advise_huge_pages(rows.data(), rows.capacity() * sizeof(LogRow));
+    }
+  }
   Stmt s(m_db, sql.c_str());
   s.bind(1, q.ref);
   if (!q.skill_id.empty()) s.bind(2, q.skill_id);
   if (!q.event.empty()) s.bind(3, q.event);
-  std::vector<LogRow> rows;
   while (s.step()) {
-    LogRow r;
-    r.oid = s.text(0);
-    r.parents = split(s.text(1), ' ');
-    r.author = s.text(2);
-    r.email = s.text(3);
+    LogRow& r = rows.emplace_back();
+    s.text_to(0, r.oid);
+    auto parents = s.view(1);
+    split_into(parents.data(), parents.size(), ' ', r.parents);
+    s.text_to(2, r.author);
+    s.text_to(3, r.email);
     r.time = s.integer(4);
     r.tz_offset_min = static_cast<int>(s.integer(5));
-    r.subject = s.text(6);
-    r.event = s.text(7);
-    r.skills = split(s.text(8), ',');
+    s.text_to(6, r.subject);
+    s.text_to(7, r.event);
+    auto skills = s.view(8);
+    split_into(skills.data(), skills.size(), ',', r.skills);
     if (q.with_body) {
-      r.body = s.text(9);
-      r.trailers = s.text(10);
+      s.text_to(9, r.body);
+      s.text_to(10, r.trailers);
     }
-    rows.push_back(std::move(r));
   }
   return rows;
 }

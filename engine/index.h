@@ -4,9 +4,11 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 struct sqlite3;
@@ -85,10 +87,14 @@ class Index {
   void update_reach(const std::string& ref, const std::string& old_tip, const std::string& new_tip);
   void update_tip_state(const std::string& ref, const std::string& tip);
   void drop_ref(const std::string& ref);
+  void prune_unreachable(const std::map<std::string, std::string>& tips);
 
   RepoImpl& m_repo;
   std::string m_path;
   sqlite3* m_db = nullptr;
+  // Ids of the commits the running update() inserted (hex → commits.id), so update_reach does
+  // not look each one up again.
+  std::unordered_map<std::string, int64_t> m_new_ids;
 };
 
 // Names of Python identifiers followed by '(' in `source`, outside strings and comments: the
