@@ -93,6 +93,7 @@ run_cmd() { EDITOR="$SANDBOX/slow_editor.sh" EDIT_SRC="$EDIT_FILE" run "$SKL" "$
 declare -A ACKED=()    # commit id → what acknowledged it
 declare -A UNDONE=()   # acknowledged commits a later undo removed from every branch
 declare -A DUR=()      # kind → measured duration in ms
+LOAD_PCT=100           # how long commands take now, relative to DUR
 KILLED=0 KILLED_APPLIED=0 STALE_LOCKS=0
 
 # check_outcome WAS_KILLED: what the command left, given the state before it (B_* variables).
@@ -230,7 +231,7 @@ echo "durations (ms): $(for k in "${!DUR[@]}"; do printf '%s=%s ' "$k" "${DUR[$k
 for round in $(seq 1 "$ROUNDS"); do
   next_command
   snapshot_before
-  delay=$((RANDOM % (DUR[$KIND] + 1)))
+  delay=$((RANDOM % (DUR[$KIND] * LOAD_PCT / 100 + 1)))
   EDITOR="$SANDBOX/slow_editor.sh" EDIT_SRC="$EDIT_FILE" "$SKL" "${CMD[@]}" >"$SANDBOX/.out" 2>"$SANDBOX/.err" &
   pid=$!
   sleep_ms "$delay"
@@ -253,12 +254,12 @@ for round in $(seq 1 "$ROUNDS"); do
   snapshot_before
   t0=$(now_ms)
   run_cmd
-  # The load on the machine changes while the test runs: follow it, so kills keep landing
-  # inside the commands.
-  DUR[$KIND]=$(((DUR[$KIND] + $(now_ms) - t0) / 2))
+  # The load on the machine changes while the test runs: follow it (every round, whatever the
+  # kind), so kills keep landing inside the commands.
+  LOAD_PCT=$(((LOAD_PCT + 100 * ($(now_ms) - t0) / (DUR[$KIND] + 1)) / 2))
   check_outcome 0
 done
-echo "$KILLED of $ROUNDS commands killed ($KILLED_APPLIED after their commit was made), $STALE_LOCKS stale lock files seen"
+echo "$KILLED of $ROUNDS commands killed ($KILLED_APPLIED after their commit was made), $STALE_LOCKS stale lock files seen, load at the end $LOAD_PCT%"
 [ "$KILLED" -ge $((ROUNDS / 4)) ] || fail "only $KILLED of $ROUNDS kills landed before the command ended: the test tests nothing"
 
 # ---- the end state ------------------------------------------------------------------------------
