@@ -34,6 +34,7 @@ add_subdirectory(sim)
 add_subdirectory(prompts)
 add_subdirectory(cli)
 add_subdirectory(man)
+add_subdirectory(bench)
 
 enable_testing()
 add_subdirectory(tests)

@@ -1,0 +1,2 @@
+# Benchmarks are never built by default (EXCLUDE_FROM_ALL) and never run as tests: bench/README.md.
+add_subdirectory(sim)
