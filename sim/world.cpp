@@ -443,6 +443,24 @@ Result<World> World::create(const format::Scene& scene, const Settings& settings
   }
   m.traj.ids = m.ids;
   m.record_until(0);
+  // A scene may hold objects that are not resting (recorded in the air, or by another simulator):
+  // those wake and settle before the rollout starts. Objects on the table or touching another
+  // are taken as at rest where they are.
+  std::set<int> unsupported;
+  for (int i = 0; i < m.n(); ++i) {
+    if (!m.physical(i)) continue;
+    if (aabb_of(m.poly(i)).lo.z - k_table_top_z <= k_touch_margin) continue;
+    if (m.touching_closure({i}).size() > 1) continue;
+    unsupported.insert(i);
+  }
+  if (!unsupported.empty()) {
+    m.run_dynamics(unsupported, settings.max_settle_time, true);
+    // The rollout's clock and trajectory start after this settling.
+    m.t = 0, m.next_frame_t = 0;
+    m.traj.frames.clear();
+    m.stats = {};
+    m.record_until(0);
+  }
   return World(std::move(impl));
 }
 

@@ -320,6 +320,17 @@ TEST(World, TheArmTouchingAnObjectIsReported) {
   EXPECT_NE(w.warnings().back().find("touched 'tall'"), std::string::npos) << w.warnings().back();
 }
 
+TEST(World, ObjectsRecordedInTheAirSettleBeforeTheRolloutStarts) {
+  format::Scene s;
+  s.objects = {block("floating", 0.5, 0.0), block("resting", 0.6, 0.1)};
+  s.objects[0].position[2] = 0.10;
+  World w = make(s);
+  EXPECT_NEAR(w.object_pose(0).p.z, 0.02 + k_table_top_z, 1e-3);
+  EXPECT_EQ(w.object_pose(1).p, Vec3(s.objects[1].position));
+  EXPECT_EQ(w.time(), 0.0);
+  EXPECT_EQ(w.trajectory().frames.size(), 1u);
+}
+
 TEST(World, BadScenesAreClearErrors) {
   format::Scene s;
   s.objects = {block("x", 0.4, 0.0)};
