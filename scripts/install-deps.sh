@@ -8,8 +8,10 @@ packages=(
   cmake ninja-build ccache g++ pkg-config
   # libraries
   libgit2-dev libsqlite3-dev nlohmann-json3-dev libcli11-dev
+  # simulator and pictures
+  libsimbody-dev libpng-dev
   # tests
-  googletest libgtest-dev git lighttpd python3 man-db
+  googletest libgtest-dev git lighttpd python3 python3-pil man-db
 )
 
 missing=()

@@ -8,10 +8,11 @@
 // the top view and the far side of the perspective view.
 //   View::top          orthographic, straight down: +x points DOWN the picture, +y RIGHT; the
 //                      workspace fits with a small margin and the robot's base is near the top.
-//   View::perspective  pinhole camera at (1.5, 0, 0.9) m looking at the workspace's middle:
-//                      +y right, +x towards the viewer (down the picture on the table); the
-//                      focal length is fitted so the workspace fills most of the picture and the
-//                      base column at the origin is in view.
+//   View::perspective  pinhole camera at (1.5, 0, 0.9) m looking at (0.5, 0, 0.1), 10 cm above
+//                      the workspace's middle (the picture's centre): +y right, +x towards the
+//                      viewer (down the picture on the table); the focal length is fitted so the
+//                      workspace fills most of the picture's width, with the base column at the
+//                      origin and the arm working above the workspace in view.
 // Pixel coordinates (project()): px right, py down, in pixels; pixel (i, j) covers
 // [i, i + 1) x [j, j + 1), so its centre is (i + 0.5, j + 0.5).
 // The light comes from above, slightly from the front-left, calibrated so that a surface facing
