@@ -76,7 +76,27 @@ struct World::Impl {
   std::vector<std::string> warnings;
 
   Pose tool() const { return forward_kinematics(q); }
-  Polytope poly(int i) const { return polytope_of(shapes[i], X[i]); }
+  // Shapes in W and their boxes, recomputed only when the body has moved (most bodies sleep
+  // through most of a rollout, and every motion tick tests the arm against all of them).
+  struct CachedShape {
+    Pose X;
+    Polytope poly;
+    Aabb box;
+    bool valid = false;
+  };
+  mutable std::vector<CachedShape> shape_cache;
+  const CachedShape& cached(int i) const {
+    CachedShape& c = shape_cache[i];
+    if (!c.valid || !(c.X == X[i])) {
+      c.X = X[i];
+      c.poly = polytope_of(shapes[i], X[i]);
+      c.box = aabb_of(c.poly);
+      c.valid = true;
+    }
+    return c;
+  }
+  const Polytope& poly(int i) const { return cached(i).poly; }
+  const Aabb& box(int i) const { return cached(i).box; }
   int n() const { return static_cast<int>(ids.size()); }
   bool physical(int i) const { return !zone[i] && i != held; }
 
@@ -119,13 +139,13 @@ struct World::Impl {
     }
     for (int i = 0; i < n(); ++i) {
       if (!physical(i)) continue;
-      Polytope p = poly(i);
-      Aabb box = aabb_of(p);
+      const Polytope& p = poly(i);
+      const Aabb& obox = box(i);
       for (size_t k = 0; k < caps.size(); ++k) {
         const RenderCapsule& c = caps[k];
         Aabb cb{{std::min(c.a.x, c.b.x) - c.radius, std::min(c.a.y, c.b.y) - c.radius, std::min(c.a.z, c.b.z) - c.radius},
                 {std::max(c.a.x, c.b.x) + c.radius, std::max(c.a.y, c.b.y) + c.radius, std::max(c.a.z, c.b.z) + c.radius}};
-        if (!overlaps(box, cb)) continue;
+        if (!overlaps(obox, cb)) continue;
         int samples = std::max(2, static_cast<int>(norm(c.b - c.a) / (0.5 * c.radius)) + 1);
         for (int s = 0; s <= samples; ++s) {
           Vec3 pt = c.a + (static_cast<double>(s) / samples) * (c.b - c.a);
@@ -138,8 +158,8 @@ struct World::Impl {
         }
       }
       if (held >= 0) {
-        Polytope h = poly(held);
-        if (overlaps(aabb_of(h), box) && penetration(h, p) > k_warn_penetration)
+        const Polytope& h = poly(held);
+        if (overlaps(box(held), obox) && penetration(h, p) > k_warn_penetration)
           warn("the held '" + ids[held] + "' passed through '" + ids[i] + "' near " + fmt3(X[i].p) + " during " + what +
                " (not simulated: the object did not move)");
       }
@@ -177,13 +197,10 @@ struct World::Impl {
     while (!stack.empty()) {
       int i = stack.back();
       stack.pop_back();
-      Polytope pi = poly(i);
-      Aabb bi = aabb_of(pi);
       for (int j = 0; j < n(); ++j) {
         if (seeds.count(j) || !physical(j)) continue;
-        Polytope pj = poly(j);
-        if (!overlaps(bi, aabb_of(pj), k_touch_margin)) continue;
-        if (penetration(pi, pj) > -k_touch_margin) seeds.insert(j), stack.push_back(j);
+        if (!overlaps(box(i), box(j), k_touch_margin)) continue;
+        if (penetration(poly(i), poly(j)) > -k_touch_margin) seeds.insert(j), stack.push_back(j);
       }
     }
     return seeds;
@@ -251,10 +268,10 @@ struct World::Impl {
         for (size_t k = 0; k < idx.size() && !rebuild; ++k) {
           double reach = k_touch_margin + 2 * frame_dt * norm(v[idx[k]]) + frame_dt * frame_dt * 9.81 +
                          2 * frame_dt * norm(w[idx[k]]) * 0.5 * norm(shapes[idx[k]].size);
-          Aabb bk = aabb_of(poly(idx[k]));
+          Aabb bk = box(idx[k]);
           for (int j = 0; j < n(); ++j) {
             if (awake.count(j) || !physical(j)) continue;
-            if (overlaps(bk, aabb_of(poly(j)), reach)) {
+            if (overlaps(bk, box(j), reach)) {
               awake.insert(j);
               rebuild = true;
             }
@@ -336,6 +353,8 @@ struct World::Impl {
     int what = -1;
     for (int i = 0; i < n(); ++i) {
       if (i == held) continue;
+      const Aabb& b = box(i);
+      if (from.x < b.lo.x || from.x > b.hi.x || from.y < b.lo.y || from.y > b.hi.y || b.lo.z > from.z) continue;
       auto s = ray_hit(poly(i), from, {0, 0, -1});
       if (s && *s < best) best = *s, what = i;
     }
@@ -344,13 +363,13 @@ struct World::Impl {
 
   // How far the held object can be lowered before touching anything (zones are flat: ignored).
   double held_drop() const {
-    Polytope h = poly(held);
-    double best = aabb_of(h).lo.z - k_table_top_z;
-    Aabb hb = aabb_of(h);
+    const Polytope& h = poly(held);
+    const Aabb& hb = box(held);
+    double best = hb.lo.z - k_table_top_z;
     for (int i = 0; i < n(); ++i) {
       if (!physical(i)) continue;
-      Polytope p = poly(i);
-      Aabb pb = aabb_of(p);
+      const Polytope& p = poly(i);
+      const Aabb& pb = box(i);
       if (pb.hi.x < hb.lo.x || pb.lo.x > hb.hi.x || pb.hi.y < hb.lo.y || pb.lo.y > hb.hi.y) continue;
       auto d = drop_distance(h, p);
       if (d) best = std::min(best, *d);
@@ -370,6 +389,7 @@ struct World::Impl {
     int best = -1;
     double best_d = k_contact_tol;
     for (int i = 0; i < n(); ++i) {
+      if (!overlaps(box(i), Aabb{tip, tip}, k_contact_tol)) continue;
       double d = point_distance(poly(i), tip);
       if (d <= best_d) best_d = d, best = i;
     }
@@ -441,6 +461,7 @@ Result<World> World::create(const format::Scene& scene, const Settings& settings
     m.v.emplace_back();
     m.w.emplace_back();
   }
+  m.shape_cache.resize(m.ids.size());
   m.traj.ids = m.ids;
   m.record_until(0);
   // A scene may hold objects that are not resting (recorded in the air, or by another simulator):
@@ -449,7 +470,7 @@ Result<World> World::create(const format::Scene& scene, const Settings& settings
   std::set<int> unsupported;
   for (int i = 0; i < m.n(); ++i) {
     if (!m.physical(i)) continue;
-    if (aabb_of(m.poly(i)).lo.z - k_table_top_z <= k_touch_margin) continue;
+    if (m.box(i).lo.z - k_table_top_z <= k_touch_margin) continue;
     if (m.touching_closure({i}).size() > 1) continue;
     unsupported.insert(i);
   }
@@ -476,7 +497,7 @@ Pose World::object_pose_yaw(int i) const {
   Pose X = m_impl->X.at(i);
   return {X.p, quat_from_yaw(yaw_of(X.q))};
 }
-Aabb World::object_bbox(int i) const { return aabb_of(m_impl->poly(i)); }
+Aabb World::object_bbox(int i) const { return m_impl->box(i); }
 Pose World::end_effector_pose() const { return m_impl->tool(); }
 const Joints& World::joints() const { return m_impl->q; }
 bool World::suction_on() const { return m_impl->suction; }
@@ -588,11 +609,11 @@ void World::settle() {
   m.run_dynamics(awake, m.settings.max_settle_time, true);
 }
 
-void World::simulate_for(double duration) {
+void World::simulate_for(double duration, const std::vector<int>& wake) {
   Impl& m = *m_impl;
-  std::set<int> all;
-  for (int i = 0; i < m.n(); ++i)
-    if (m.physical(i)) all.insert(i);
+  std::set<int> all(wake.begin(), wake.end());
+  if (wake.empty())
+    for (int i = 0; i < m.n(); ++i) all.insert(i);
   m.run_dynamics(all, duration, false);
 }
 

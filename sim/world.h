@@ -103,8 +103,9 @@ class World {
   Result<bool> put_first_on_second(const Pose& pick, const Pose& place);
   // Integrates until every awake body is at rest (at most Settings::max_settle_time).
   void settle();
-  // Integrates for `duration` seconds with every object awake (tests measure drift with it).
-  void simulate_for(double duration);
+  // Integrates for `duration` seconds with the given objects awake, and whatever they touch or
+  // come near (default: every object), none put to sleep early. Tests measure drift with it.
+  void simulate_for(double duration, const std::vector<int>& wake = {});
 
  private:
   struct Impl;

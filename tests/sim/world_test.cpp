@@ -190,7 +190,8 @@ TEST(World, ThirtyObjectSceneRunsAPickAndPlace) {
   EXPECT_LT(xy_error(X.p, {0.335, -0.35, 0}), 0.002);
   // Every other object stayed where it was.
   for (size_t i = 0; i < before.size(); ++i) {
-    if (i != 1) EXPECT_LT(norm(w.object_pose(static_cast<int>(i)).p - before[i].p), 1e-4) << s.objects[i].id;
+    if (i == 1) continue;
+    EXPECT_LT(norm(w.object_pose(static_cast<int>(i)).p - before[i].p), 1e-4) << s.objects[i].id;
   }
 }
 
