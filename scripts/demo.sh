@@ -112,4 +112,9 @@ step "$skl" op log -n 3
 step git log --format='%h %s%n%(trailers:only)' -n 3
 step "$skl" fsck
 
+echo; echo "# a tabletop scene for the simulator, from a compact spec; its objects, relations and picture"
+step "$skl" scene new "4 blue blocks, 1 red block, 2 small green cubes, 1 zone, 1 beam" --seed 7 --out "$demo/table.json"
+step "$skl" scene show "$demo/table.json"
+step "$skl" scene render "$demo/table.json" --view perspective --out "$demo/table.png"
+
 printf '\nThe demo repository is %s/library — try skl log, skl show, skl diff there, or plain git.\n' "$demo"
