@@ -215,6 +215,30 @@ Result<SkillVersion> resolve_skill(Repo& repo, const SkillRef& ref) {
   return v;
 }
 
+Result<std::vector<SkillSource>> skill_sources(Repo& repo, const std::string& rev) {
+  RepoImpl& r = repo.impl();
+  git_oid commit;
+  if (rev.empty()) {
+    auto head = r.head_commit();
+    if (!head) return std::vector<SkillSource>{};  // no commit yet: no skills
+    commit = *head;
+  } else {
+    git_object* obj = nullptr;
+    if (git_revparse_single(&obj, r.raw(), rev.c_str()) < 0)
+      return Error::not_found("unknown revision '" + rev + "'", "use a commit or a branch");
+    git::Object o(obj);
+    git_object* peeled = nullptr;
+    if (git_object_peel(&peeled, o.get(), GIT_OBJECT_COMMIT) < 0) return Error::invalid("revision '" + rev + "' is not a commit");
+    commit = *git_object_id(peeled);
+    git_object_free(peeled);
+  }
+  git::Commit c = git::lookup_commit(r.raw(), commit);
+  git::Tree t = git::commit_tree(c.get());
+  std::vector<SkillSource> out;
+  for (const SkillFile& f : r.read_skills(t.get()).skills) out.push_back({f.meta.name, f.source});
+  return out;
+}
+
 Result<std::vector<SkillSummary>> list_skills(Repo& repo) {
   RepoImpl& r = repo.impl();
   SKL_TRY(std::string branch, r.head_branch_ref());

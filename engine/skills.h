@@ -46,6 +46,13 @@ struct SkillSummary {
 // The skills on the current branch, by name.
 Result<std::vector<SkillSummary>> list_skills(Repo& repo);
 
+struct SkillSource {
+  std::string name, source;
+};
+// Every skill's source at a revision (a commit, a branch; empty = the current branch tip), by
+// name: what a rollout's code may call.
+Result<std::vector<SkillSource>> skill_sources(Repo& repo, const std::string& rev = "");
+
 // A new skill from a header and docstring written by hand. `message` is the user's text.
 Result<CommitResult> propose_skill(Repo& repo, const std::string& name, const std::string& header,
                                    const std::string& message);

@@ -1,0 +1,464 @@
+#include "runtime/runtime.h"
+
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <map>
+#include <regex>
+
+#include "runtime/protocol.h"
+
+extern char** environ;
+
+namespace skl::runtime {
+
+using format::Json;
+
+namespace {
+
+constexpr size_t k_output_keep = 64 * 1024;
+
+Error env_error(std::string msg, std::string hint = "") {
+  return Error{ErrorKind::environment, std::move(msg), std::move(hint)};
+}
+
+std::string signal_name(int sig) {
+  switch (sig) {
+    case SIGSEGV: return "SIGSEGV";
+    case SIGBUS: return "SIGBUS";
+    case SIGABRT: return "SIGABRT";
+    case SIGFPE: return "SIGFPE";
+    case SIGILL: return "SIGILL";
+    case SIGKILL: return "SIGKILL";
+    case SIGXCPU: return "SIGXCPU";
+    case SIGSYS: return "SIGSYS";
+    default: return "signal " + std::to_string(sig);
+  }
+}
+
+// faulthandler's report: 'File "task.py", line 3 in <module>', most recent call first.
+std::vector<TraceFrame> fault_frames(const std::string& text, const std::vector<std::string>& user_files) {
+  std::vector<TraceFrame> frames;
+  static const std::regex line_re(R"re(File "([^"]*)", line (\d+) in (\S+))re");
+  for (auto it = std::sregex_iterator(text.begin(), text.end(), line_re); it != std::sregex_iterator(); ++it) {
+    std::string file = (*it)[1];
+    if (std::find(user_files.begin(), user_files.end(), file) == user_files.end()) continue;
+    frames.insert(frames.begin(), TraceFrame{file, (*it)[3], "", std::stoi((*it)[2])});
+    if (frames.size() >= 12) break;
+  }
+  return frames;
+}
+
+// ---- validation of what the child sent (untrusted) ------------------------------------------
+
+struct Bad : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+const Json& member(const Json& j, const char* key) {
+  auto it = j.find(key);
+  if (it == j.end()) throw Bad(std::string("missing '") + key + "'");
+  return *it;
+}
+std::string str(const Json& j, const char* key, size_t max = 1 << 20) {
+  const Json& v = member(j, key);
+  if (!v.is_string()) throw Bad(std::string("'") + key + "' is not a string");
+  std::string s = v.get<std::string>();
+  if (s.size() > max) s.resize(max);
+  return s;
+}
+double num(const Json& v, const char* what) {
+  if (!v.is_number()) throw Bad(std::string(what) + " is not a number");
+  double d = v.get<double>();
+  if (!std::isfinite(d)) throw Bad(std::string(what) + " is not finite");
+  return d;
+}
+int small_int(const Json& j, const char* key) {
+  auto it = j.find(key);
+  if (it == j.end() || it->is_null()) return 0;
+  if (!it->is_number_integer()) throw Bad(std::string("'") + key + "' is not an integer");
+  long long v = it->get<long long>();
+  return static_cast<int>(std::clamp<long long>(v, 0, 1 << 30));
+}
+std::vector<std::string> strings(const Json& j, const char* key, size_t max_items, size_t max_len) {
+  std::vector<std::string> out;
+  auto it = j.find(key);
+  if (it == j.end()) return out;
+  if (!it->is_array()) throw Bad(std::string("'") + key + "' is not a list");
+  for (const Json& v : *it) {
+    if (out.size() >= max_items) break;
+    if (!v.is_string()) throw Bad(std::string("'") + key + "' holds a non-string");
+    std::string s = v.get<std::string>();
+    if (s.size() > max_len) s.resize(max_len);
+    out.push_back(std::move(s));
+  }
+  return out;
+}
+
+CodeError code_error_from(const Json& e) {
+  if (!e.is_object()) throw Bad("'error' is not an object");
+  CodeError ce;
+  ce.kind = str(e, "kind", 32);
+  static const char* kinds[] = {"exception", "syntax", "limit", "exit", "crash"};
+  if (std::find_if(std::begin(kinds), std::end(kinds), [&](const char* k) { return ce.kind == k; }) == std::end(kinds))
+    throw Bad("unknown error kind '" + ce.kind + "'");
+  ce.type = str(e, "type", 200);
+  ce.message = str(e, "message", 4000);
+  ce.file = e.contains("file") ? str(e, "file", 1000) : "";
+  ce.line = small_int(e, "line");
+  ce.column = small_int(e, "column");
+  if (e.contains("frames")) {
+    const Json& fr = e.at("frames");
+    if (!fr.is_array()) throw Bad("'frames' is not a list");
+    for (const Json& f : fr) {
+      if (ce.frames.size() >= 50) break;
+      if (!f.is_object()) throw Bad("a frame is not an object");
+      ce.frames.push_back({str(f, "file", 1000), str(f, "function", 200), str(f, "text", 1000), small_int(f, "line")});
+    }
+  }
+  return ce;
+}
+
+sim::Pose pose7(const Json& a, const char* what) {
+  if (!a.is_array() || a.size() != 7) throw Bad(std::string(what) + " is not 7 numbers");
+  double v[7];
+  for (int i = 0; i < 7; ++i) v[i] = num(a[i], what);
+  return {{v[0], v[1], v[2]}, sim::normalized(sim::Quat{v[3], v[4], v[5], v[6]})};
+}
+
+sim::Trajectory trajectory_from(const Json& t, const format::Scene& scene) {
+  sim::Trajectory out;
+  out.ids = strings(t, "ids", 10000, 200);
+  if (out.ids.size() != scene.objects.size()) throw Bad("trajectory ids do not match the scene");
+  for (size_t i = 0; i < out.ids.size(); ++i)
+    if (out.ids[i] != scene.objects[i].id) throw Bad("trajectory ids do not match the scene");
+  const Json& frames = member(t, "frames");
+  if (!frames.is_array()) throw Bad("trajectory frames is not a list");
+  double last_t = -1;
+  for (const Json& f : frames) {
+    sim::TrajectoryFrame tf;
+    tf.t = num(member(f, "t"), "a frame time");
+    if (tf.t < last_t) throw Bad("trajectory frames are not in time order");
+    last_t = tf.t;
+    const Json& objs = member(f, "objects");
+    if (!objs.is_array() || objs.size() != out.ids.size()) throw Bad("a trajectory frame has the wrong object count");
+    for (const Json& o : objs) tf.objects.push_back(pose7(o, "an object pose"));
+    tf.tool = pose7(member(f, "tool"), "the tool pose");
+    const Json& q = member(f, "joints");
+    if (!q.is_array() || q.size() != 6) throw Bad("joints is not 6 numbers");
+    for (int i = 0; i < 6; ++i) tf.joints[i] = num(q[i], "a joint angle");
+    const Json& held = member(f, "held");
+    if (!held.is_number_integer()) throw Bad("held is not an integer");
+    tf.held = static_cast<int>(std::clamp<long long>(held.get<long long>(), -1, static_cast<long long>(out.ids.size()) - 1));
+    tf.suction = member(f, "suction").is_boolean() && member(f, "suction").get<bool>();
+    out.frames.push_back(std::move(tf));
+  }
+  return out;
+}
+
+}  // namespace
+
+Result<RolloutResult> result_from_json(const Json& j, const format::Scene& scene) {
+  try {
+    if (!j.is_object()) throw Bad("not an object");
+    RolloutResult r;
+    r.initial_scene = scene;
+    r.messages = strings(j, "messages", 10000, 10000);
+    r.output = str(j, "output", k_output_keep);
+    if (j.contains("output_chars")) r.output_chars = static_cast<std::uint64_t>(std::max(0.0, num(j.at("output_chars"), "output_chars")));
+    r.skills = strings(j, "skills", 10000, 200);
+    r.warnings = strings(j, "warnings", 1000, 2000);
+    r.sim_time = std::max(0.0, num(member(j, "sim_time"), "sim_time"));
+    if (j.contains("error") && !j.at("error").is_null()) r.error = code_error_from(j.at("error"));
+    auto fin = format::scene_from_json(member(j, "final_scene"), "the rollout's final scene");
+    if (!fin) throw Bad(fin.error().message);
+    // The final scene must be the initial one moved: same objects, same shapes.
+    if (fin->objects.size() != scene.objects.size()) throw Bad("the final scene has other objects than the scene");
+    for (size_t i = 0; i < scene.objects.size(); ++i) {
+      const auto& a = scene.objects[i];
+      const auto& b = fin->objects[i];
+      if (a.id != b.id || a.type != b.type || a.size != b.size || a.color != b.color)
+        throw Bad("object '" + b.id + "' of the final scene is not the scene's");
+      for (double c : b.position)
+        if (!std::isfinite(c)) throw Bad("object '" + b.id + "' has a position that is not finite");
+    }
+    r.final_scene = std::move(*fin);
+    r.final_scene.name = scene.name;
+    if (j.contains("trajectory")) r.trajectory = trajectory_from(j.at("trajectory"), scene);
+    return r;
+  } catch (const Bad& e) {
+    return Error{ErrorKind::failed, std::string("the rollout sent back a malformed result (") + e.what() + ")",
+                 "the code may have written to the runtime's result channel"};
+  } catch (const std::exception& e) {
+    return Error{ErrorKind::failed, std::string("the rollout sent back a malformed result (") + e.what() + ")",
+                 "the code may have written to the runtime's result channel"};
+  }
+}
+
+std::string find_runtime_executable() {
+  if (const char* env = std::getenv("SKL_RUNTIME"); env && *env) return env;
+  std::error_code ec;
+  auto self = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (ec) return "skl-runtime";
+  auto dir = self.parent_path();
+  for (auto candidate : {dir / "skl-runtime", dir / "../cli/skl-runtime", dir / "../libexec/skl/skl-runtime"})
+    if (std::filesystem::exists(candidate, ec)) return candidate.lexically_normal().string();
+  return (dir / "skl-runtime").string();
+}
+
+struct Runtime::Impl {
+  pid_t pid = -1;
+  int sock = -1;
+  Json info;
+  std::uint64_t next_id = 1;
+  struct Pending {
+    format::Scene scene;
+    std::vector<std::string> user_files;
+    Limits limits;
+  };
+  std::map<std::uint64_t, Pending> pending;
+  std::map<std::uint64_t, Json> parked;  // answers that arrived while waiting for another
+
+  ~Impl() {
+    if (sock >= 0) {
+      proto::send_message(sock, Json({{"op", "shutdown"}}).dump());
+      ::close(sock);
+    }
+    if (pid > 0) {
+      // It exits on the shutdown message or the closed socket; do not wait forever.
+      for (int i = 0; i < 200; ++i) {
+        if (::waitpid(pid, nullptr, WNOHANG) == pid) return;
+        ::usleep(5000);
+      }
+      ::kill(pid, SIGKILL);
+      ::waitpid(pid, nullptr, 0);
+    }
+  }
+
+  Result<Json> receive() {
+    std::string msg;
+    if (!proto::recv_message(sock, msg))
+      return env_error("the Python runtime (skl-runtime) stopped unexpectedly" +
+                       std::string(errno ? std::string(": ") + std::strerror(errno) : std::string()));
+    Json j = Json::parse(msg, nullptr, false);
+    if (j.is_discarded() || !j.is_object()) return env_error("the Python runtime sent a malformed message");
+    return j;
+  }
+
+  Result<Json> receive_for(std::uint64_t id) {
+    if (auto it = parked.find(id); it != parked.end()) {
+      Json j = std::move(it->second);
+      parked.erase(it);
+      return j;
+    }
+    for (;;) {
+      SKL_TRY(Json j, receive());
+      std::uint64_t got = j.value("id", 0ull);
+      if (got == id) return j;
+      parked[got] = std::move(j);
+    }
+  }
+};
+
+Runtime::Runtime(std::unique_ptr<Impl> impl) : m_impl(std::move(impl)) {}
+Runtime::Runtime(Runtime&&) noexcept = default;
+Runtime& Runtime::operator=(Runtime&&) noexcept = default;
+Runtime::~Runtime() = default;
+
+Result<Runtime> Runtime::start(const RuntimeOptions& opts) {
+  std::string exe = opts.executable.empty() ? find_runtime_executable() : opts.executable;
+  if (::access(exe.c_str(), X_OK) != 0)
+    return env_error("cannot find the Python runtime '" + exe + "': " + std::strerror(errno),
+                     "it is built next to skl (skl-runtime); set SKL_RUNTIME to its path");
+  std::string scratch = opts.scratch_parent;
+  if (scratch.empty()) {
+    const char* tmp = std::getenv("TMPDIR");
+    scratch = tmp && *tmp ? tmp : "/tmp";
+  }
+  int sv[2];
+  if (::socketpair(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0, sv) != 0)
+    return env_error(std::string("socketpair: ") + std::strerror(errno));
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_adddup2(&fa, sv[1], 3);
+  posix_spawn_file_actions_addopen(&fa, 0, "/dev/null", O_RDONLY, 0);
+  posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
+  std::vector<std::string> args = {exe, "--fd", "3", "--scratch", scratch};
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  auto impl = std::make_unique<Impl>();
+  int rc = posix_spawn(&impl->pid, exe.c_str(), &fa, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&fa);
+  ::close(sv[1]);
+  if (rc != 0) {
+    ::close(sv[0]);
+    impl->pid = -1;
+    return env_error("cannot start the Python runtime '" + exe + "': " + std::strerror(rc));
+  }
+  impl->sock = sv[0];
+  pollfd p{impl->sock, POLLIN, 0};
+  if (::poll(&p, 1, 120000) <= 0) return env_error("the Python runtime did not start within 120 s");
+  SKL_TRY(Json ready, impl->receive());
+  if (!ready.value("ready", false))
+    return env_error(ready.value("error", std::string("the Python runtime failed to start")),
+                     "skl needs Debian's python3 with python3-numpy and python3-scipy, and a kernel with Landlock");
+  impl->info = ready;
+  return Runtime(std::move(impl));
+}
+
+const Json& Runtime::info() const { return m_impl->info; }
+
+Result<std::uint64_t> Runtime::submit(const RolloutRequest& rq) {
+  if (!(rq.limits.wall_sec > 0) || rq.limits.wall_sec > 24 * 3600)
+    return Error{ErrorKind::invalid, "the time limit must be within (0, 86400] s", ""};
+  if (rq.limits.memory_mb < 16 || rq.limits.memory_mb > (1u << 20))
+    return Error{ErrorKind::invalid, "the memory limit must be within 16 MB..1 TB", ""};
+  Impl& m = *m_impl;
+  std::uint64_t id = m.next_id++;
+  Json skills = Json::object();
+  Impl::Pending p{rq.scene, {rq.task.file}, rq.limits};
+  for (const Source& s : rq.skills) {
+    skills[s.name] = {{"file", s.file}, {"code", s.code}};
+    p.user_files.push_back(s.file);
+  }
+  double cpu = rq.limits.cpu_sec > 0 ? rq.limits.cpu_sec : rq.limits.wall_sec;
+  Json request = {{"task", {{"file", rq.task.file}, {"code", rq.task.code}}},
+                  {"skills", skills},
+                  {"include", rq.include},
+                  {"seed", rq.seed},
+                  {"output_keep", k_output_keep},
+                  {"output_limit", rq.limits.output_bytes},
+                  {"wall_sec", rq.limits.wall_sec},
+                  {"cpu_sec", cpu}};
+  Json msg = {{"op", "rollout"},   {"id", id},
+              {"scene", format::to_json(rq.scene)}, {"memory_mb", rq.limits.memory_mb},
+              {"trajectory", rq.trajectory}, {"request", request}};
+  if (!proto::send_message(m.sock, msg.dump(-1, ' ', false, Json::error_handler_t::replace)))
+    return env_error(std::string("cannot send to the Python runtime: ") + std::strerror(errno));
+  m.pending.emplace(id, std::move(p));
+  return id;
+}
+
+namespace {
+
+Result<RolloutResult> interpret(const Json& z, const format::Scene& scene, const std::vector<std::string>& user_files,
+                                const Limits& limits) {
+  if (z.contains("error")) return env_error("the Python runtime could not run the rollout: " + z.value("error", std::string()));
+  std::string text = z.value("result", std::string());
+  std::string fault = z.value("fault", std::string());
+  bool timed_out = z.value("timed_out", false);
+  int sig = z.value("signal", 0), code = z.value("exit_code", 0);
+  RolloutResult r;
+  Json j = text.empty() ? Json() : Json::parse(text, nullptr, false);
+  if (!text.empty() && j.is_object() && j.contains("sandbox_error"))
+    return env_error("cannot confine the rollout: " + j.value("sandbox_error", std::string()),
+                     "skl runs skill code only under Landlock and seccomp");
+  if (!text.empty() && j.is_object() && j.contains("setup_error"))
+    return Error{ErrorKind::invalid, "cannot set up the scene: " + j.value("setup_error", std::string()), ""};
+  bool have = !text.empty() && !j.is_discarded() && j.is_object() && j.contains("final_scene");
+  if (have) {
+    auto parsed = result_from_json(j, scene);
+    if (!parsed) return parsed.error();
+    r = std::move(*parsed);
+    if (j.contains("internal_error")) r.error = CodeError{"crash", "RuntimeError", j.value("internal_error", std::string()), "", 0, 0, {}};
+  } else {
+    r.initial_scene = scene;
+    r.final_scene = scene;  // nothing trustworthy came back: the scene as it was
+  }
+  char buf[160];
+  if (timed_out && (!r.error || r.error->kind != "limit")) {
+    std::snprintf(buf, sizeof buf, "the code ran longer than the wall-clock limit of %g s and was stopped", limits.wall_sec);
+    r.error = CodeError{"limit", "WallTimeLimit", buf, "", 0, 0, fault_frames(fault, user_files)};
+  } else if (z.value("result_too_large", false)) {
+    r.error = CodeError{"limit", "ResultTooLarge", "the rollout's result was larger than 256 MB and was discarded", "", 0, 0, {}};
+  } else if (sig && !have) {
+    CodeError e;
+    e.type = signal_name(sig);
+    if (sig == SIGXCPU || (sig == SIGKILL && z.value("cpu_ms", 0.0) >= 1000 * (limits.cpu_sec > 0 ? limits.cpu_sec : limits.wall_sec))) {
+      e.kind = "limit";
+      std::snprintf(buf, sizeof buf, "the code used more than the CPU time limit of %g s and was stopped",
+                    limits.cpu_sec > 0 ? limits.cpu_sec : limits.wall_sec);
+      e.message = buf;
+    } else if (sig == SIGKILL) {
+      e.kind = "limit";
+      e.message = "the rollout was killed (SIGKILL), most likely for exceeding its memory limit";
+    } else {
+      e.kind = "crash";
+      e.message = "the code crashed the interpreter (" + e.type + ")";
+    }
+    e.frames = fault_frames(fault, user_files);
+    if (!e.frames.empty()) e.file = e.frames.back().file, e.line = e.frames.back().line;
+    r.error = e;
+  } else if (!have) {
+    CodeError e;
+    e.kind = "exit";
+    e.type = "Exit";
+    e.message = "the code ended the process (exit status " + std::to_string(code) + ") before the rollout finished";
+    if (!text.empty() && (j.is_discarded() || !j.is_object()))
+      e.message = "the rollout sent back a malformed result (exit status " + std::to_string(code) + ")";
+    r.error = e;
+  }
+  r.wall_ms = z.value("wall_ms", 0.0);
+  r.cpu_ms = z.value("cpu_ms", 0.0);
+  r.max_rss_kb = z.value("max_rss_kb", 0ll);
+  return r;
+}
+
+}  // namespace
+
+Result<std::pair<std::uint64_t, RolloutResult>> Runtime::wait() {
+  Impl& m = *m_impl;
+  if (m.pending.empty()) return Error{ErrorKind::invalid, "no rollout is running", ""};
+  Json z;
+  if (!m.parked.empty()) {
+    // Any parked rollout answer.
+    for (auto it = m.parked.begin(); it != m.parked.end(); ++it)
+      if (m.pending.count(it->first)) {
+        z = std::move(it->second);
+        m.parked.erase(it);
+        break;
+      }
+  }
+  while (z.is_null()) {
+    SKL_TRY(Json j, m.receive());
+    std::uint64_t id = j.value("id", 0ull);
+    if (m.pending.count(id)) z = std::move(j);
+    else m.parked[id] = std::move(j);
+  }
+  std::uint64_t id = z.value("id", 0ull);
+  auto node = m.pending.extract(id);
+  SKL_TRY(RolloutResult r, interpret(z, node.mapped().scene, node.mapped().user_files, node.mapped().limits));
+  return std::pair<std::uint64_t, RolloutResult>{id, std::move(r)};
+}
+
+Result<RolloutResult> Runtime::run(const RolloutRequest& rq) {
+  SKL_TRY(std::uint64_t id, submit(rq));
+  Impl& m = *m_impl;
+  SKL_TRY(Json z, m.receive_for(id));
+  auto node = m.pending.extract(id);
+  return interpret(z, node.mapped().scene, node.mapped().user_files, node.mapped().limits);
+}
+
+Result<Json> Runtime::parse(const std::string& what, const std::string& code, const std::string& arg) {
+  if (code.size() > (4u << 20)) return Error{ErrorKind::invalid, "the code is larger than 4 MB", ""};
+  Impl& m = *m_impl;
+  std::uint64_t id = m.next_id++;
+  Json msg = {{"op", "parse"}, {"id", id}, {"what", what}, {"code", code}, {"arg", arg}};
+  if (!proto::send_message(m.sock, msg.dump(-1, ' ', false, Json::error_handler_t::replace)))
+    return env_error(std::string("cannot send to the Python runtime: ") + std::strerror(errno));
+  SKL_TRY(Json z, m.receive_for(id));
+  if (z.contains("error")) return Error{ErrorKind::failed, z.value("error", std::string()), ""};
+  return z.value("result", Json::object());
+}
+
+}  // namespace skl::runtime
