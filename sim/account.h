@@ -1,0 +1,33 @@
+// The account of a rollout in words and numbers: which objects moved (from → to), which
+// relations it made and broke (SPEC §8 "what a turn shows"). Plain data; `skl exec` prints it and
+// the teaching loop will show it.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "repo_format/records.h"
+#include "sim/relations.h"
+
+namespace skl::sim {
+
+struct Move {
+  std::string id;
+  std::array<double, 3> from{}, to{};  // centres in W, m
+  double distance = 0;                 // |to - from|, m
+  double yaw_change_deg = 0;           // (-180, 180]
+};
+
+struct Account {
+  std::vector<Move> moved;  // objects whose centre moved more than 1 mm or turned more than 1°
+  std::vector<Relation> made, broken;
+};
+
+// Compares two scenes with the same objects (the initial and final scene of a rollout).
+Account account_of(const format::Scene& before, const format::Scene& after);
+
+// Text lines: "moved red block (red_block_1) from (0.400, -0.200, 0.019) to (0.600, 0.200, 0.059), 447 mm",
+// "made: red block on blue block", "broke: red block next to green cube (12 mm)".
+std::vector<std::string> account_lines(const Account& a, const format::Scene& before, const format::Scene& after);
+
+}  // namespace skl::sim
