@@ -46,13 +46,28 @@ std::string signal_name(int sig) {
 }
 
 // faulthandler's report: 'File "task.py", line 3 in <module>', most recent call first.
-std::vector<TraceFrame> fault_frames(const std::string& text, const std::vector<std::string>& user_files) {
+std::string source_line(const std::map<std::string, std::string>& sources, const std::string& file, int line) {
+  auto it = sources.find(file);
+  if (it == sources.end() || line < 1) return "";
+  size_t pos = 0;
+  for (int i = 1; i < line && pos != std::string::npos; ++i) {
+    pos = it->second.find('\n', pos);
+    if (pos != std::string::npos) ++pos;
+  }
+  if (pos == std::string::npos || pos >= it->second.size()) return "";
+  std::string l = it->second.substr(pos, it->second.find('\n', pos) - pos);
+  size_t a = l.find_first_not_of(" \t"), b = l.find_last_not_of(" \t\r");
+  return a == std::string::npos ? "" : l.substr(a, b - a + 1);
+}
+
+std::vector<TraceFrame> fault_frames(const std::string& text, const std::map<std::string, std::string>& sources) {
   std::vector<TraceFrame> frames;
   static const std::regex line_re(R"re(File "([^"]*)", line (\d+) in (\S+))re");
   for (auto it = std::sregex_iterator(text.begin(), text.end(), line_re); it != std::sregex_iterator(); ++it) {
     std::string file = (*it)[1];
-    if (std::find(user_files.begin(), user_files.end(), file) == user_files.end()) continue;
-    frames.insert(frames.begin(), TraceFrame{file, (*it)[3], "", std::stoi((*it)[2])});
+    if (!sources.count(file)) continue;
+    int line = std::stoi((*it)[2]);
+    frames.insert(frames.begin(), TraceFrame{file, (*it)[3], source_line(sources, file, line), line});
     if (frames.size() >= 12) break;
   }
   return frames;
@@ -194,6 +209,9 @@ Result<RolloutResult> result_from_json(const Json& j, const format::Scene& scene
     r.final_scene = std::move(*fin);
     r.final_scene.name = scene.name;
     if (j.contains("trajectory")) r.trajectory = trajectory_from(j.at("trajectory"), scene);
+    if (j.contains("phases_ms") && j.at("phases_ms").is_object())
+      for (const char* k : {"warm_up", "waited", "request", "confine", "world", "runner", "end_abs"})
+        if (j.at("phases_ms").contains(k)) r.phases_ms[k] = num(j.at("phases_ms").at(k), "a phase time");
     return r;
   } catch (const Bad& e) {
     return Error{ErrorKind::failed, std::string("the rollout sent back a malformed result (") + e.what() + ")",
@@ -222,7 +240,7 @@ struct Runtime::Impl {
   std::uint64_t next_id = 1;
   struct Pending {
     format::Scene scene;
-    std::vector<std::string> user_files;
+    std::map<std::string, std::string> sources;  // file -> code, for tracebacks of crashes
     Limits limits;
   };
   std::map<std::uint64_t, Pending> pending;
@@ -326,10 +344,10 @@ Result<std::uint64_t> Runtime::submit(const RolloutRequest& rq) {
   Impl& m = *m_impl;
   std::uint64_t id = m.next_id++;
   Json skills = Json::object();
-  Impl::Pending p{rq.scene, {rq.task.file}, rq.limits};
+  Impl::Pending p{rq.scene, {{rq.task.file, rq.task.code}}, rq.limits};
   for (const Source& s : rq.skills) {
     skills[s.name] = {{"file", s.file}, {"code", s.code}};
-    p.user_files.push_back(s.file);
+    p.sources[s.file] = s.code;
   }
   double cpu = rq.limits.cpu_sec > 0 ? rq.limits.cpu_sec : rq.limits.wall_sec;
   Json request = {{"task", {{"file", rq.task.file}, {"code", rq.task.code}}},
@@ -339,7 +357,8 @@ Result<std::uint64_t> Runtime::submit(const RolloutRequest& rq) {
                   {"output_keep", k_output_keep},
                   {"output_limit", rq.limits.output_bytes},
                   {"wall_sec", rq.limits.wall_sec},
-                  {"cpu_sec", cpu}};
+                  {"cpu_sec", cpu},
+                  {"memory_mb", rq.limits.memory_mb}};
   Json msg = {{"op", "rollout"},   {"id", id},
               {"scene", format::to_json(rq.scene)}, {"memory_mb", rq.limits.memory_mb},
               {"trajectory", rq.trajectory}, {"request", request}};
@@ -351,8 +370,8 @@ Result<std::uint64_t> Runtime::submit(const RolloutRequest& rq) {
 
 namespace {
 
-Result<RolloutResult> interpret(const Json& z, const format::Scene& scene, const std::vector<std::string>& user_files,
-                                const Limits& limits) {
+Result<RolloutResult> interpret(const Json& z, const format::Scene& scene,
+                                const std::map<std::string, std::string>& user_files, const Limits& limits) {
   if (z.contains("error")) return env_error("the Python runtime could not run the rollout: " + z.value("error", std::string()));
   std::string text = z.value("result", std::string());
   std::string fault = z.value("fault", std::string());
@@ -408,9 +427,14 @@ Result<RolloutResult> interpret(const Json& z, const format::Scene& scene, const
       e.message = "the rollout sent back a malformed result (exit status " + std::to_string(code) + ")";
     r.error = e;
   }
+  if (r.phases_ms.count("end_abs")) {
+    r.phases_ms["exit"] = std::max(0.0, z.value("reaped_abs_ms", 0.0) - r.phases_ms["end_abs"]);
+    r.phases_ms.erase("end_abs");
+  }
   r.wall_ms = z.value("wall_ms", 0.0);
-  r.cpu_ms = z.value("cpu_ms", 0.0);
-  r.max_rss_kb = z.value("max_rss_kb", 0ll);
+  // Answered before the child was reaped: its own figures (informational, like all it sends).
+  r.cpu_ms = z.contains("cpu_ms") ? z.value("cpu_ms", 0.0) : (j.is_object() ? j.value("self_cpu_ms", 0.0) : 0.0);
+  r.max_rss_kb = z.contains("max_rss_kb") ? z.value("max_rss_kb", 0ll) : (j.is_object() ? j.value("self_max_rss_kb", 0ll) : 0ll);
   return r;
 }
 
@@ -437,7 +461,7 @@ Result<std::pair<std::uint64_t, RolloutResult>> Runtime::wait() {
   }
   std::uint64_t id = z.value("id", 0ull);
   auto node = m.pending.extract(id);
-  SKL_TRY(RolloutResult r, interpret(z, node.mapped().scene, node.mapped().user_files, node.mapped().limits));
+  SKL_TRY(RolloutResult r, interpret(z, node.mapped().scene, node.mapped().sources, node.mapped().limits));
   return std::pair<std::uint64_t, RolloutResult>{id, std::move(r)};
 }
 
@@ -446,7 +470,7 @@ Result<RolloutResult> Runtime::run(const RolloutRequest& rq) {
   Impl& m = *m_impl;
   SKL_TRY(Json z, m.receive_for(id));
   auto node = m.pending.extract(id);
-  return interpret(z, node.mapped().scene, node.mapped().user_files, node.mapped().limits);
+  return interpret(z, node.mapped().scene, node.mapped().sources, node.mapped().limits);
 }
 
 Result<Json> Runtime::parse(const std::string& what, const std::string& code, const std::string& arg) {

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
@@ -69,6 +70,7 @@ struct RolloutResult {
   std::optional<sim::Trajectory> trajectory;
   double sim_time = 0;                // simulated seconds
   double wall_ms = 0, cpu_ms = 0;     // the child process's
+  std::map<std::string, double> phases_ms;  // request, confine, world, runner: where the time went
   std::int64_t max_rss_kb = 0;
 };
 

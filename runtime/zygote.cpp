@@ -16,6 +16,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cstdio>
@@ -23,6 +24,7 @@
 #include <cstring>
 #include <filesystem>
 #include <map>
+#include <optional>
 #include <string>
 
 #include "repo_format/json_io.h"
@@ -144,6 +146,7 @@ struct Request {
   double wall_sec = 120, cpu_sec = 120;
   std::uint64_t memory_mb = 2048;
   bool trajectory = false;
+  double waited_ms = 0, warm_up_ms = 0;
 };
 
 Json trajectory_json(const sim::Trajectory& t) {
@@ -163,21 +166,55 @@ Json trajectory_json(const sim::Trajectory& t) {
   return {{"ids", t.ids}, {"frames", frames}};
 }
 
-[[noreturn]] void finish(const Json& j, int code) {
+[[noreturn]] void finish(Json j, int code) {
+  // The process's own account of its cost (reaping comes later: the answer does not wait for it).
+  rusage ru{};
+  if (::getrusage(RUSAGE_SELF, &ru) == 0) {
+    j["self_cpu_ms"] = (ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) * 1e3 + (ru.ru_utime.tv_usec + ru.ru_stime.tv_usec) / 1e3;
+    j["self_max_rss_kb"] = ru.ru_maxrss;
+  }
   std::string text = j.dump(-1, ' ', false, Json::error_handler_t::replace);
   proto::write_all(3, text.data(), text.size());
+  // Closing the pipes before exiting lets the zygote answer now: tearing down this process's
+  // copy of the interpreter's address space takes longer than the rollout itself.
+  ::close(3), ::close(4);
   std::_Exit(code);
 }
 
+// The pages a rollout touches, copied before the request comes: a throw-away run of the runner on
+// an empty world (its effects stay in this process, which then runs exactly one rollout).
+void warm_up() {
+  try {
+    auto world = sim::World::create(format::Scene{});
+    if (!world) return;
+    set_current_world(&*world);
+    Json body = {{"task", {{"file", "<warm-up>"}, {"code", "x = [get_objects(), Point3D(0, 0, 0), np.zeros(3)]\n"}}},
+                 {"skills", Json::object()}, {"wall_sec", 0}, {"seed", 0}};
+    py::object run = py::module_::import("skl_runner").attr("run");
+    py::object json_loads = py::module_::import("json").attr("loads");
+    run(json_loads(body.dump()));
+    set_current_world(nullptr);
+  } catch (std::exception&) {
+    set_current_world(nullptr);
+  }
+}
+
+double now_ms() {
+  return std::chrono::duration<double, std::milli>(Clock::now().time_since_epoch()).count();
+}
+
 [[noreturn]] void run_child(const Request& rq, const sandbox::Prepared& prepared, const std::string& scratch,
-                            std::uint64_t base_vsize) {
+                            std::uint64_t base_vsize, double forked_ms) {
+  double t0 = now_ms();
   sandbox::ChildLimits limits;
   limits.address_space_bytes = base_vsize + rq.memory_mb * (1ull << 20);
   limits.cpu_sec = rq.cpu_sec;
   if (auto err = sandbox::confine(prepared, scratch, limits); !err.empty())
     finish({{"sandbox_error", err}}, 71);
 
+  double t1 = now_ms();
   auto world = sim::World::create(rq.scene);
+  double t2 = now_ms();
   if (!world) finish({{"setup_error", world.error().message}}, 72);
   set_current_world(&*world);
   Json out;
@@ -190,6 +227,12 @@ Json trajectory_json(const sim::Trajectory& t) {
   } catch (std::exception& e) {
     out = {{"internal_error", std::string("the runner failed: ") + e.what()}};
   }
+  double t3 = now_ms();
+  // Where a rollout's fixed cost goes (ms): reading its request, confinement, the world,
+  // the runner (the code included).
+  out["phases_ms"] = {{"warm_up", rq.warm_up_ms}, {"waited", rq.waited_ms}, {"request", t0 - forked_ms},
+                      {"confine", t1 - t0},      {"world", t2 - t1},        {"runner", t3 - t2},
+                      {"end_abs", now_ms()}};
   // The code may have left suction on with an object held: what it holds is part of the scene.
   out["final_scene"] = format::to_json(world->scene());
   out["warnings"] = world->warnings();
@@ -204,8 +247,10 @@ struct Child {
   std::uint64_t id = 0;
   pid_t pid = -1;
   int result_fd = -1, fault_fd = -1;
+  int pidfd = -1;  // readable when the child has exited: the loop wakes at once to reap it
   std::string result, fault;
   bool result_eof = false, fault_eof = false, timed_out = false, too_large = false, killed = false;
+  bool answered = false;  // the result came complete before the child exited
   Clock::time_point start, deadline;
   std::string scratch;
 };
@@ -245,14 +290,22 @@ class Zygote {
         m_base_vsize(current_vsize()) {}
 
   void loop() {
+    ensure_spare();  // the first rollout's child warms up while skl prepares its request
     for (;;) {
       std::vector<pollfd> fds;
       fds.push_back({m_sock, POLLIN, 0});
       for (auto& [pid, c] : m_children) {
         if (c.result_fd >= 0) fds.push_back({c.result_fd, POLLIN, 0});
         if (c.fault_fd >= 0) fds.push_back({c.fault_fd, POLLIN, 0});
+        if (c.pidfd >= 0) fds.push_back({c.pidfd, POLLIN, 0});
       }
-      int timeout = m_children.empty() ? -1 : 5;
+      // Wake for the nearest deadline; without pidfds, poll for exits every 5 ms.
+      int timeout = -1;
+      for (auto& [pid, c] : m_children) {
+        auto left = std::chrono::duration_cast<std::chrono::milliseconds>(c.deadline - Clock::now()).count() + 1;
+        int t = static_cast<int>(std::clamp<long long>(left, 0, c.pidfd >= 0 ? 1000 : 5));
+        timeout = timeout < 0 ? t : std::min(timeout, t);
+      }
       int n = ::poll(fds.data(), fds.size(), timeout);
       if (n < 0 && errno != EINTR) die(std::string("poll: ") + std::strerror(errno));
       for (auto& [pid, c] : m_children) {
@@ -265,6 +318,8 @@ class Zygote {
           ::kill(c.pid, SIGKILL);
         }
       }
+      for (auto& [pid, c] : m_children)
+        if (!c.answered && !c.killed && c.result_eof && c.fault_eof && !c.result.empty()) answer(c, nullptr, 0);
       reap();
       if (n > 0 && (fds[0].revents & (POLLIN | POLLHUP | POLLERR))) {
         std::string msg;
@@ -280,6 +335,12 @@ class Zygote {
   }
 
   [[noreturn]] void shutdown_and_exit() {
+    if (m_spare) {
+      ::kill(m_spare->pid, SIGKILL);
+      ::waitpid(m_spare->pid, nullptr, 0);
+      std::error_code ec;
+      std::filesystem::remove_all(m_spare->scratch, ec);
+    }
     for (auto& [pid, c] : m_children) ::kill(-pid, SIGKILL), ::kill(pid, SIGKILL);
     for (auto& [pid, c] : m_children) {
       ::waitpid(pid, nullptr, 0);
@@ -319,62 +380,144 @@ class Zygote {
     respond({{"id", id}, {"result", to_json(r)}});
   }
 
-  void start_rollout(std::uint64_t id, const Json& j) {
-    Request rq;
-    rq.id = id;
-    rq.body = j.at("request");
-    auto scene = format::scene_from_json(j.at("scene"), "the rollout's scene");
-    if (!scene) return respond({{"id", id}, {"error", scene.error().message}});
-    rq.scene = std::move(*scene);
-    rq.wall_sec = rq.body.value("wall_sec", 120.0);
-    rq.cpu_sec = rq.body.value("cpu_sec", rq.wall_sec);
-    rq.memory_mb = j.value("memory_mb", 2048ull);
-    rq.trajectory = j.value("trajectory", false);
+  // A forked child, set up up to the point where it needs its request: std fds, pipes, its
+  // scratch directory, Python's after-fork work, and a warm-up run of the runner (which copies
+  // the pages a rollout touches, the main cost of a fresh fork on this machine). One spare waits
+  // at all times, so a rollout starts without paying for the fork.
+  struct Spare {
+    pid_t pid = -1;
+    int request_fd = -1, result_fd = -1, fault_fd = -1;
+    std::string scratch;
+    double forked_ms = 0;
+  };
 
-    std::string tmpl = m_scratch_parent + "/skl-rollout-XXXXXX";
-    if (!::mkdtemp(tmpl.data())) return respond({{"id", id}, {"error", "cannot create a scratch directory in " + m_scratch_parent + ": " + std::strerror(errno)}});
-    int rp[2], fp[2];
-    if (::pipe2(rp, O_CLOEXEC) != 0) return respond({{"id", id}, {"error", std::string("pipe: ") + std::strerror(errno)}});
-    if (::pipe2(fp, O_CLOEXEC) != 0) {
-      ::close(rp[0]), ::close(rp[1]);
-      return respond({{"id", id}, {"error", std::string("pipe: ") + std::strerror(errno)}});
+  Result<Spare> fork_child() {
+    Spare sp;
+    sp.scratch = m_scratch_parent + "/skl-rollout-XXXXXX";
+    if (!::mkdtemp(sp.scratch.data()))
+      return Error::environment("cannot create a scratch directory in " + m_scratch_parent + ": " + std::strerror(errno));
+    int qp[2], rp[2], fp[2];
+    if (::pipe2(qp, O_CLOEXEC) != 0 || ::pipe2(rp, O_CLOEXEC) != 0 || ::pipe2(fp, O_CLOEXEC) != 0) {
+      std::error_code ec;
+      std::filesystem::remove_all(sp.scratch, ec);
+      return Error::environment(std::string("pipe: ") + std::strerror(errno));
     }
     std::fflush(nullptr);
     PyOS_BeforeFork();
     pid_t parent = ::getpid();
+    sp.forked_ms = now_ms();
     pid_t pid = ::fork();
     if (pid == 0) {
       PyOS_AfterFork_Child();
       ::prctl(PR_SET_PDEATHSIG, SIGKILL);
       if (::getppid() != parent) std::_Exit(73);
       ::setpgid(0, 0);
-      int devnull = ::open("/dev/null", O_RDWR);
+      // Move the pipe ends out of the way first: dup2 onto a low number could clobber another.
+      int result_w = ::fcntl(rp[1], F_DUPFD, 100), fault_w = ::fcntl(fp[1], F_DUPFD, 100),
+          request_r = ::fcntl(qp[0], F_DUPFD, 100), devnull = ::open("/dev/null", O_RDWR);
+      if (result_w < 0 || fault_w < 0 || request_r < 0 || devnull < 0) std::_Exit(75);
       ::dup2(devnull, 0), ::dup2(devnull, 1), ::dup2(devnull, 2);
-      ::dup2(rp[1], 3), ::dup2(fp[1], 4);
-      ::syscall(SYS_close_range, 5u, ~0u, 0u);
-      if (::chdir(tmpl.c_str()) != 0) std::_Exit(74);
-      run_child(rq, m_prepared, tmpl, m_base_vsize);
+      ::dup2(result_w, 3), ::dup2(fault_w, 4), ::dup2(request_r, 5);
+      ::syscall(SYS_close_range, 6u, ~0u, 0u);
+      if (::chdir(sp.scratch.c_str()) != 0) std::_Exit(74);
+      child_main(sp.scratch, sp.forked_ms);
     }
     PyOS_AfterFork_Parent();
-    ::close(rp[1]), ::close(fp[1]);
+    ::close(qp[0]), ::close(rp[1]), ::close(fp[1]);
     if (pid < 0) {
-      ::close(rp[0]), ::close(fp[0]);
+      ::close(qp[1]), ::close(rp[0]), ::close(fp[0]);
       std::error_code ec;
-      std::filesystem::remove_all(tmpl, ec);
-      return respond({{"id", id}, {"error", std::string("fork: ") + std::strerror(errno)}});
+      std::filesystem::remove_all(sp.scratch, ec);
+      return Error::environment(std::string("fork: ") + std::strerror(errno));
     }
-    ::setpgid(pid, pid);  // also from this side, so the kill below cannot race the child's own
+    ::setpgid(pid, pid);  // also from this side, so a kill cannot race the child's own
+    sp.pid = pid, sp.request_fd = qp[1], sp.result_fd = rp[0], sp.fault_fd = fp[0];
+    return sp;
+  }
+
+  // In the child: warm up, wait for the request on fd 5, run it.
+  [[noreturn]] void child_main(const std::string& scratch, double forked_ms) {
+    warm_up();
+    double warm_ms = now_ms();
+    std::string text;
+    if (!proto::recv_message(5, text)) std::_Exit(0);  // the zygote is gone or shutting down
+    ::close(5);
+    double got_ms = now_ms();
+    Request rq;
+    try {
+      rq = parse_request(Json::parse(text));
+    } catch (std::exception& e) {
+      finish({{"setup_error", std::string("bad request: ") + e.what()}}, 72);
+    }
+    // How long the request waited for this child to finish warming up (0 when it was ready).
+    double handoff_ms = Json::parse(text, nullptr, false).value("handoff_ms", got_ms);
+    rq.waited_ms = std::max(0.0, warm_ms - handoff_ms);
+    rq.warm_up_ms = warm_ms - forked_ms;
+    run_child(rq, m_prepared, scratch, m_base_vsize, std::max(handoff_ms, warm_ms));
+  }
+
+  static Request parse_request(const Json& j) {
+    Request rq;
+    rq.id = j.value("id", 0ull);
+    rq.body = j.at("request");
+    auto scene = format::scene_from_json(j.at("scene"), "the rollout's scene");
+    if (!scene) throw std::runtime_error(scene.error().message);
+    rq.scene = std::move(*scene);
+    rq.wall_sec = rq.body.value("wall_sec", 120.0);
+    rq.cpu_sec = rq.body.value("cpu_sec", rq.wall_sec);
+    rq.memory_mb = j.value("memory_mb", 2048ull);
+    rq.trajectory = j.value("trajectory", false);
+    return rq;
+  }
+
+  void ensure_spare() {
+    if (m_spare) return;
+    if (auto sp = fork_child()) m_spare = std::move(*sp);
+  }
+
+  void start_rollout(std::uint64_t id, const Json& j) {
+    Request rq;
+    try {
+      rq = parse_request(j);  // bad requests are answered here, before any child sees them
+    } catch (std::exception& e) {
+      return respond({{"id", id}, {"error", e.what()}});
+    }
+    ensure_spare();
+    if (!m_spare) {
+      auto sp = fork_child();
+      if (!sp) return respond({{"id", id}, {"error", sp.error().message}});
+      m_spare = std::move(*sp);
+    }
+    Spare sp = std::move(*m_spare);
+    m_spare.reset();
+    Json handed = j;
+    handed["handoff_ms"] = now_ms();
+    if (!proto::send_message(sp.request_fd, handed.dump(-1, ' ', false, Json::error_handler_t::replace))) {
+      // The spare died while waiting (it is reaped as an unknown child): fork a fresh one.
+      ::close(sp.request_fd), ::close(sp.result_fd), ::close(sp.fault_fd);
+      ::kill(sp.pid, SIGKILL);
+      std::error_code ec;
+      std::filesystem::remove_all(sp.scratch, ec);
+      auto fresh = fork_child();
+      if (!fresh) return respond({{"id", id}, {"error", fresh.error().message}});
+      sp = std::move(*fresh);
+      if (!proto::send_message(sp.request_fd, j.dump(-1, ' ', false, Json::error_handler_t::replace)))
+        return respond({{"id", id}, {"error", std::string("cannot hand the rollout to a child: ") + std::strerror(errno)}});
+    }
+    ::close(sp.request_fd);
     Child c;
     c.id = id;
-    c.pid = pid;
-    c.result_fd = rp[0];
-    c.fault_fd = fp[0];
+    c.pid = sp.pid;
+    c.result_fd = sp.result_fd;
+    c.fault_fd = sp.fault_fd;
     ::fcntl(c.result_fd, F_SETFL, O_NONBLOCK);
     ::fcntl(c.fault_fd, F_SETFL, O_NONBLOCK);
     c.start = Clock::now();
     c.deadline = c.start + std::chrono::microseconds(static_cast<long long>((rq.wall_sec + k_kill_grace_sec) * 1e6));
-    c.scratch = tmpl;
-    m_children.emplace(pid, std::move(c));
+    c.scratch = sp.scratch;
+    c.pidfd = static_cast<int>(::syscall(SYS_pidfd_open, c.pid, 0));
+    m_children.emplace(c.pid, std::move(c));
+    ensure_spare();  // the next rollout's child warms up while this one runs
   }
 
   void reap() {
@@ -389,18 +532,29 @@ class Zygote {
       // Its pipes have no other writer: read what is left.
       while (c.result_fd >= 0) drain(c.result_fd, c.result, c.result_eof, k_max_result, &c.too_large);
       while (c.fault_fd >= 0) drain(c.fault_fd, c.fault, c.fault_eof, k_max_fault, nullptr);
-      double wall_ms = std::chrono::duration<double, std::milli>(Clock::now() - c.start).count();
-      double cpu_ms = (ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) * 1e3 + (ru.ru_utime.tv_usec + ru.ru_stime.tv_usec) / 1e3;
-      Json r = {{"id", c.id},          {"result", c.result},          {"fault", c.fault},
-                {"timed_out", c.timed_out}, {"result_too_large", c.too_large}, {"wall_ms", wall_ms},
-                {"cpu_ms", cpu_ms},     {"max_rss_kb", ru.ru_maxrss}};
-      if (WIFEXITED(status)) r["exit_code"] = WEXITSTATUS(status);
-      if (WIFSIGNALED(status)) r["signal"] = WTERMSIG(status);
+      if (!c.answered) answer(c, &ru, status);
       std::error_code ec;
       std::filesystem::remove_all(c.scratch, ec);
+      if (c.pidfd >= 0) ::close(c.pidfd);
       m_children.erase(it);
-      respond(r);
     }
+  }
+
+  // Relays a child's result to skl: at its exit (with its status and resource use), or as soon as
+  // its result is complete (ru null: the child's own figures are in the result).
+  void answer(Child& c, const rusage* ru, int status) {
+    c.answered = true;
+    double wall_ms = std::chrono::duration<double, std::milli>(Clock::now() - c.start).count();
+    Json r = {{"id", c.id},          {"result", c.result},          {"fault", c.fault},
+              {"timed_out", c.timed_out}, {"result_too_large", c.too_large}, {"wall_ms", wall_ms},
+              {"reaped_abs_ms", now_ms()}};
+    if (ru) {
+      r["cpu_ms"] = (ru->ru_utime.tv_sec + ru->ru_stime.tv_sec) * 1e3 + (ru->ru_utime.tv_usec + ru->ru_stime.tv_usec) / 1e3;
+      r["max_rss_kb"] = ru->ru_maxrss;
+      if (WIFEXITED(status)) r["exit_code"] = WEXITSTATUS(status);
+      if (WIFSIGNALED(status)) r["signal"] = WTERMSIG(status);
+    }
+    respond(r);
   }
 
   int m_sock;
@@ -408,6 +562,7 @@ class Zygote {
   std::string m_scratch_parent;
   std::uint64_t m_base_vsize;
   std::map<pid_t, Child> m_children;
+  std::optional<Spare> m_spare;
 };
 
 }  // namespace
@@ -451,6 +606,11 @@ int main(int argc, char** argv) {
     if (!has) path.append("/usr/lib/python3/dist-packages");
     Json loaded = preload();
     load_embedded_modules();
+    // Everything imported so far is permanent: moved out of the collector's generations, so a
+    // collection in a child never walks (and so copies) the pages of the inherited objects.
+    py::module_ gc = py::module_::import("gc");
+    gc.attr("collect")();
+    gc.attr("freeze")();
     sandbox::Prepared prepared;
     if (auto err = sandbox::prepare(prepared); !err.empty()) {
       proto::send_message(sock, Json({{"ready", false}, {"error", "cannot prepare the sandbox: " + err}}).dump());

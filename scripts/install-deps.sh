@@ -10,8 +10,10 @@ packages=(
   libgit2-dev libsqlite3-dev nlohmann-json3-dev libcli11-dev
   # simulator and pictures
   libsimbody-dev libpng-dev
+  # the Python runtime: Debian's own python3, numpy, scipy, PIL; pybind11; seccomp
+  python3-dev pybind11-dev python3-numpy python3-scipy python3-pil libseccomp-dev
   # tests
-  googletest libgtest-dev git lighttpd python3 python3-pil man-db
+  googletest libgtest-dev git lighttpd man-db
 )
 
 missing=()

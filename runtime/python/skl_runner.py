@@ -22,6 +22,7 @@ import utils.core_types as core_types
 _PRIMITIVES = [n for n in core_primitives.__all__ if n != "RobotError"]
 _TYPES = [n for n in core_types.__all__ if n != "np"]
 _MAX_FRAMES = 12  # a traceback keeps the first and last frames in user code
+_memory_mb = 0
 
 
 class LimitExceeded(BaseException):
@@ -127,6 +128,9 @@ def _error(e, user_files, known_names):
         close = difflib.get_close_matches(e.name, known_names, n=3, cutoff=0.6)
         message = (f"name '{e.name}' is not defined: no skill, primitive or variable of that name"
                    + (f"; closest: {', '.join(close)}" if close else ""))
+    elif isinstance(e, MemoryError):
+        kind = "limit"
+        message = "the code ran out of memory" + (f" (its limit is {_memory_mb} MB)" if _memory_mb else "")
     elif isinstance(e, RecursionError):
         message = "maximum recursion depth exceeded (unbounded recursion?)"
     frames = _frames(e.__traceback__, user_files)
@@ -161,6 +165,8 @@ def _skill_order(task_calls, skills):
 def run(request):
     """request: {"task": {"file", "code"}, "skills": {name: {"file", "code"}}, "include": [names],
     "seed": int, "output_keep": int, "output_limit": int, "wall_sec": float, "cpu_sec": float}."""
+    global _memory_mb
+    _memory_mb = int(request.get("memory_mb", 0))
     core_primitives._reset()
     out = _CappedOutput(int(request.get("output_keep", 64 * 1024)), int(request.get("output_limit", 1 << 20)))
     sys.stdout = sys.stderr = out

@@ -128,7 +128,7 @@ contains "$ERR" "limit of 1.5 s"
 contains "$ERR" "loop.py line"
 printf 'b = bytearray(3 * 2**30)\n' >"$SANDBOX/mem.py"
 expect_rc 1 skl exec --scene "$SANDBOX/table.json" --code "$SANDBOX/mem.py" --memory-limit 512
-contains "$ERR" "MemoryError"
+contains "$ERR" "the code ran out of memory (its limit is 512 MB)"
 expect_rc 2 skl exec --scene "$SANDBOX/table.json" --code "$SANDBOX/loop.py" --time-limit 0
 
 # Outside a repository: the primitives only.
