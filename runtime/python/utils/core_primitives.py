@@ -29,7 +29,7 @@ def _reset():
     _objects = []
     _index = {}
     for i, info in enumerate(_skl_sim.objects()):
-        obj = TaskObject(info["type"], info["color"], info["id"], info["size"], info["category"])
+        obj = TaskObject(info["type"], info["color"], info["id"], category=info["category"], size=info["size"])
         _objects.append(obj)
         _index[info["id"]] = i
     del _messages[:]
@@ -93,8 +93,9 @@ def put_first_on_second(pick_pose, place_pose):
     return _skl_sim.put_first_on_second(_tuple(pick_pose, "pick_pose"), _tuple(place_pose, "place_pose"))
 
 
-def move_end_effector_to(pose, straight_line=False):
-    """Move the cup to pose (inverse kinematics; joint-space motion unless straight_line)."""
+def move_end_effector_to(pose, speed=0.001, straight_line=False):
+    """Move the cup to pose (inverse kinematics; joint-space motion unless straight_line).
+    `speed` is cap_options' and accepted for its code; skl's arm moves at its own speed."""
     _skl_sim.move_end_effector_to(_tuple(pose, "pose"), bool(straight_line))
 
 
@@ -116,11 +117,12 @@ def check_grasp():
 
 
 def say(msg):
-    """Tell the user something; printed as 'robot says: msg' and returned."""
+    """Tell the user something: prints and returns 'robot says: msg' (as cap_options)."""
     text = str(msg)
     _messages.append(text)
-    print("robot says: " + text)
-    return text
+    line = "robot says: " + text
+    print(line)
+    return line
 
 
 def get_point_at_distance_and_rotation_from_point(point, rotation, distance, direction=np.array([1, 0, 0])):

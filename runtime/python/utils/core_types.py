@@ -15,13 +15,14 @@ class Point3D:
     __slots__ = ("x", "y", "z")
 
     def __init__(self, x=0.0, y=0.0, z=0.0):
-        self.x = float(x)
-        self.y = float(y)
-        self.z = float(z)
+        # Kept as given (an int stays an int), as in cap_options.
+        self.x = x
+        self.y = y
+        self.z = z
 
     @classmethod
     def from_xyz(cls, xyz):
-        x, y, z = (float(v) for v in xyz)
+        x, y, z = xyz
         return cls(x, y, z)
 
     @property
@@ -32,7 +33,7 @@ class Point3D:
         """A new point: this one moved by `other` (a Point3D or a sequence of three numbers)."""
         if isinstance(other, Point3D):
             return Point3D(self.x + other.x, self.y + other.y, self.z + other.z)
-        dx, dy, dz = (float(v) for v in other)
+        dx, dy, dz = other
         return Point3D(self.x + dx, self.y + dy, self.z + dz)
 
     def __iter__(self):
@@ -53,7 +54,7 @@ class Point3D:
         return hash((self.x, self.y, self.z))
 
     def __repr__(self):
-        return f"Point3D(x={self.x:.4f}, y={self.y:.4f}, z={self.z:.4f})"
+        return f"Point3D(x={self.x}, y={self.y}, z={self.z})"
 
 
 class Pose:
@@ -70,20 +71,23 @@ class Pose:
         self.rotation = Rotation.identity() if rotation is None else rotation
 
     def __repr__(self):
-        q = self.rotation.as_quat()
-        return f"Pose(position={self.position!r}, quat=[{q[0]:.4f}, {q[1]:.4f}, {q[2]:.4f}, {q[3]:.4f}])"
+        return f"Pose(position={self.position!r}, rotation={self.rotation.as_quat()!r})"
 
 
 class TaskObject:
     """An object of the scene: objectType block|cylinder|zone, color (None when unrecorded), id,
-    size (x, y, z) in the object frame, category rigid|fixed."""
+    category rigid|fixed, size (x, y, z) in the object frame (cap_options' field order)."""
 
-    def __init__(self, objectType, color, id, size, category="rigid"):
+    def __init__(self, objectType, color, id, category="rigid", size=(0.04, 0.04, 0.04)):
         self.objectType = objectType
         self.color = color
         self.id = id
-        self.size = tuple(float(s) for s in size)
         self.category = category
+        self.size = tuple(size)
+
+    @property
+    def description(self):
+        return f"{self.color} {self.objectType} with object_id {self.id}"
 
     def __eq__(self, other):
         return isinstance(other, TaskObject) and other.id == self.id
@@ -101,6 +105,18 @@ class AABBBoundingBox:
     def __init__(self, minPoint, maxPoint):
         self.minPoint = minPoint if isinstance(minPoint, Point3D) else Point3D.from_xyz(minPoint)
         self.maxPoint = maxPoint if isinstance(maxPoint, Point3D) else Point3D.from_xyz(maxPoint)
+
+    @property
+    def size(self):
+        """Extent along x, y and z."""
+        return (abs(self.maxPoint.x - self.minPoint.x), abs(self.maxPoint.y - self.minPoint.y),
+                abs(self.maxPoint.z - self.minPoint.z))
+
+    def overlaps(self, other):
+        """Whether the interiors of the two boxes intersect (touching faces do not count)."""
+        return (self.minPoint.x < other.maxPoint.x and other.minPoint.x < self.maxPoint.x
+                and self.minPoint.y < other.maxPoint.y and other.minPoint.y < self.maxPoint.y
+                and self.minPoint.z < other.maxPoint.z and other.minPoint.z < self.maxPoint.z)
 
     def __repr__(self):
         return f"AABBBoundingBox(minPoint={self.minPoint!r}, maxPoint={self.maxPoint!r})"
