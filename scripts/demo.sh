@@ -117,4 +117,13 @@ step "$skl" scene new "4 blue blocks, 1 red block, 2 small green cubes, 1 zone, 
 step "$skl" scene show "$demo/table.json"
 step "$skl" scene render "$demo/table.json" --view perspective --out "$demo/table.png"
 
+echo; echo "# run task code on it in the sandboxed simulator, calling the library's skill"
+cat >"$demo/task.py" <<'PY'
+objs = get_objects()
+red = [o for o in objs if o.color == "red"][0]
+blue = [o for o in objs if o.color == "blue"][0]
+move_block_next_to_reference(red, blue)
+PY
+step "$skl" exec --scene "$demo/table.json" --code "$demo/task.py" --render "$demo/rollout"
+
 printf '\nThe demo repository is %s/library — try skl log, skl show, skl diff there, or plain git.\n' "$demo"
