@@ -17,7 +17,6 @@
 
 #include "runtime/protocol.h"
 
-extern char** environ;
 
 namespace skl::runtime {
 
@@ -315,7 +314,12 @@ Result<Runtime> Runtime::start(const RuntimeOptions& opts) {
   for (auto& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);
   auto impl = std::make_unique<Impl>();
-  int rc = posix_spawn(&impl->pid, exe.c_str(), &fa, nullptr, argv.data(), environ);
+  // A trimmed environment: skill code must not see skl's (API keys live there).
+  std::vector<std::string> env_strings = {"PATH=/usr/bin:/bin", "LANG=C.UTF-8", "HOME=/nonexistent"};
+  std::vector<char*> env;
+  for (auto& e : env_strings) env.push_back(e.data());
+  env.push_back(nullptr);
+  int rc = posix_spawn(&impl->pid, exe.c_str(), &fa, nullptr, argv.data(), env.data());
   posix_spawn_file_actions_destroy(&fa);
   ::close(sv[1]);
   if (rc != 0) {
@@ -385,19 +389,29 @@ Result<RolloutResult> interpret(const Json& z, const format::Scene& scene,
   if (!text.empty() && j.is_object() && j.contains("setup_error"))
     return Error{ErrorKind::invalid, "cannot set up the scene: " + j.value("setup_error", std::string()), ""};
   bool have = !text.empty() && !j.is_discarded() && j.is_object() && j.contains("final_scene");
-  if (have) {
+  std::optional<CodeError> malformed;
+  if (have && !j.contains("internal_error")) {
     auto parsed = result_from_json(j, scene);
-    if (!parsed) return parsed.error();
-    r = std::move(*parsed);
-    if (j.contains("internal_error")) r.error = CodeError{"crash", "RuntimeError", j.value("internal_error", std::string()), "", 0, 0, {}};
-  } else {
+    if (parsed) r = std::move(*parsed);
+    else malformed = CodeError{"crash", "MalformedResult", parsed.error().message, "", 0, 0, {}};
+  }
+  if (!have || malformed || j.contains("internal_error")) {
+    // Nothing trustworthy came back: the scene as it was. The code's fault, not skl's.
+    have = have && !malformed && !j.contains("internal_error");
+    r = RolloutResult{};
     r.initial_scene = scene;
-    r.final_scene = scene;  // nothing trustworthy came back: the scene as it was
+    r.final_scene = scene;
+    if (malformed) r.error = malformed;
+    else if (j.is_object() && j.contains("internal_error"))
+      r.error = CodeError{"crash", "RuntimeError", j.value("internal_error", std::string()), "", 0, 0, {}};
+    if (r.error) have = true;  // reported below as it is, unless a limit or a signal explains more
   }
   char buf[160];
   if (timed_out && (!r.error || r.error->kind != "limit")) {
     std::snprintf(buf, sizeof buf, "the code ran longer than the wall-clock limit of %g s and was stopped", limits.wall_sec);
     r.error = CodeError{"limit", "WallTimeLimit", buf, "", 0, 0, fault_frames(fault, user_files)};
+  } else if (z.value("scratch_full", false)) {
+    r.error = CodeError{"limit", "ScratchLimit", "the code wrote more than 256 MB into its scratch directory and was stopped", "", 0, 0, fault_frames(fault, user_files)};
   } else if (z.value("result_too_large", false)) {
     r.error = CodeError{"limit", "ResultTooLarge", "the rollout's result was larger than 256 MB and was discarded", "", 0, 0, {}};
   } else if (sig && !have) {
@@ -405,6 +419,7 @@ Result<RolloutResult> interpret(const Json& z, const format::Scene& scene,
     e.type = signal_name(sig);
     if (sig == SIGXCPU || (sig == SIGKILL && z.value("cpu_ms", 0.0) >= 1000 * (limits.cpu_sec > 0 ? limits.cpu_sec : limits.wall_sec))) {
       e.kind = "limit";
+      e.type = "CpuTimeLimit";
       std::snprintf(buf, sizeof buf, "the code used more than the CPU time limit of %g s and was stopped",
                     limits.cpu_sec > 0 ? limits.cpu_sec : limits.wall_sec);
       e.message = buf;
@@ -423,14 +438,20 @@ Result<RolloutResult> interpret(const Json& z, const format::Scene& scene,
     e.kind = "exit";
     e.type = "Exit";
     e.message = "the code ended the process (exit status " + std::to_string(code) + ") before the rollout finished";
-    if (!text.empty() && (j.is_discarded() || !j.is_object()))
+    if (!text.empty() && (j.is_discarded() || !j.is_object())) {
+      e.kind = "crash";
+      e.type = "MalformedResult";
       e.message = "the rollout sent back a malformed result (exit status " + std::to_string(code) + ")";
+    }
     r.error = e;
   }
   if (r.phases_ms.count("end_abs")) {
     r.phases_ms["exit"] = std::max(0.0, z.value("reaped_abs_ms", 0.0) - r.phases_ms["end_abs"]);
     r.phases_ms.erase("end_abs");
   }
+  // An error built from the fault handler's stack is located at its innermost user frame.
+  if (r.error && r.error->file.empty() && !r.error->frames.empty())
+    r.error->file = r.error->frames.back().file, r.error->line = r.error->frames.back().line;
   r.wall_ms = z.value("wall_ms", 0.0);
   // Answered before the child was reaped: its own figures (informational, like all it sends).
   r.cpu_ms = z.contains("cpu_ms") ? z.value("cpu_ms", 0.0) : (j.is_object() ? j.value("self_cpu_ms", 0.0) : 0.0);

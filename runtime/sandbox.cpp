@@ -135,6 +135,20 @@ std::string prepare(Prepared& out) {
                  SCMP_SYS(sethostname), SCMP_SYS(setdomainname), SCMP_SYS(syslog), SCMP_SYS(quotactl),
                  SCMP_SYS(open_by_handle_at), SCMP_SYS(name_to_handle_at), SCMP_SYS(setrlimit), SCMP_SYS(mbind)})
     rc |= deny(nr);
+  // File metadata, which Landlock does not cover (a chmod or utime in the repository), and
+  // priorities, scheduling, identities and clocks.
+  for (int nr : {SCMP_SYS(chmod), SCMP_SYS(fchmod), SCMP_SYS(fchmodat), SCMP_SYS(chown), SCMP_SYS(fchown),
+                 SCMP_SYS(lchown), SCMP_SYS(fchownat), SCMP_SYS(utime), SCMP_SYS(utimes), SCMP_SYS(utimensat),
+                 SCMP_SYS(futimesat), SCMP_SYS(setxattr), SCMP_SYS(lsetxattr), SCMP_SYS(fsetxattr),
+                 SCMP_SYS(removexattr), SCMP_SYS(lremovexattr), SCMP_SYS(fremovexattr), SCMP_SYS(setpriority),
+                 SCMP_SYS(sched_setscheduler), SCMP_SYS(sched_setparam), SCMP_SYS(sched_setattr),
+                 SCMP_SYS(ioprio_set), SCMP_SYS(setuid), SCMP_SYS(setgid), SCMP_SYS(setreuid), SCMP_SYS(setregid),
+                 SCMP_SYS(setresuid), SCMP_SYS(setresgid), SCMP_SYS(setgroups), SCMP_SYS(setfsuid),
+                 SCMP_SYS(setfsgid), SCMP_SYS(capset), SCMP_SYS(settimeofday), SCMP_SYS(clock_settime),
+                 SCMP_SYS(adjtimex), SCMP_SYS(clock_adjtime), SCMP_SYS(iopl), SCMP_SYS(ioperm), SCMP_SYS(mknod),
+                 SCMP_SYS(mknodat)})
+    rc |= deny(nr);
+  rc |= seccomp_rule_add(ctx, SCMP_ACT_ERRNO(EPERM), 452, 0);  // fchmodat2 (Linux 6.6), unknown to libseccomp 2.5
   // prlimit64 may read limits (new_limit NULL), never set them.
   rc |= seccomp_rule_add(ctx, SCMP_ACT_ERRNO(EPERM), SCMP_SYS(prlimit64), 1, SCMP_A2(SCMP_CMP_NE, 0));
   if (rc != 0) {
@@ -179,6 +193,17 @@ std::string confine(const Prepared& p, const std::string& scratch, const ChildLi
   if (!set(RLIMIT_NOFILE, static_cast<rlim_t>(limits.max_files), static_cast<rlim_t>(limits.max_files)))
     return errno_text("setrlimit(RLIMIT_NOFILE)");
   if (!set(RLIMIT_CORE, 0, 0)) return errno_text("setrlimit(RLIMIT_CORE)");
+  // No capabilities (skl may run as root): drop the bounding set, then clear the process's sets.
+  for (int cap = 0; cap <= 63; ++cap)
+    if (prctl(PR_CAPBSET_DROP, cap, 0, 0, 0) != 0 && errno != EINVAL) return errno_text("PR_CAPBSET_DROP");
+  struct {
+    std::uint32_t version;
+    int pid;
+  } cap_header{0x20080522 /* _LINUX_CAPABILITY_VERSION_3 */, 0};
+  struct {
+    std::uint32_t effective, permitted, inheritable;
+  } cap_data[2] = {};
+  if (syscall(SYS_capset, &cap_header, cap_data) != 0) return errno_text("capset");
   if (prctl(PR_SET_NO_NEW_PRIVS, 1, 0, 0, 0) != 0) return errno_text("PR_SET_NO_NEW_PRIVS");
   if (p.landlock_abi < 1) return "the kernel has no Landlock";
   if (auto err = landlock(p.landlock_abi, scratch); !err.empty()) return err;

@@ -43,6 +43,7 @@ namespace {
 
 constexpr size_t k_max_result = 256u << 20;  // a child writing more is stopped
 constexpr size_t k_max_fault = 64u << 10;
+constexpr std::uintmax_t k_max_scratch = 256u << 20;  // all files of a rollout's scratch directory
 constexpr double k_kill_grace_sec = 1.5;     // past the wall limit the child's own alarm had its chance
 
 using Clock = std::chrono::steady_clock;
@@ -206,6 +207,8 @@ double now_ms() {
 [[noreturn]] void run_child(const Request& rq, const sandbox::Prepared& prepared, const std::string& scratch,
                             std::uint64_t base_vsize, double forked_ms) {
   double t0 = now_ms();
+  // A write past the file-size limit fails with EFBIG instead of killing the process.
+  ::signal(SIGXFSZ, SIG_IGN);
   sandbox::ChildLimits limits;
   limits.address_space_bytes = base_vsize + rq.memory_mb * (1ull << 20);
   limits.cpu_sec = rq.cpu_sec;
@@ -251,6 +254,8 @@ struct Child {
   std::string result, fault;
   bool result_eof = false, fault_eof = false, timed_out = false, too_large = false, killed = false;
   bool answered = false;  // the result came complete before the child exited
+  bool scratch_full = false;
+  Clock::time_point next_scratch_check;
   Clock::time_point start, deadline;
   std::string scratch;
 };
@@ -263,6 +268,15 @@ std::uint64_t current_vsize() {
     std::fclose(f);
   }
   return static_cast<std::uint64_t>(pages) * static_cast<std::uint64_t>(sysconf(_SC_PAGESIZE));
+}
+
+std::uintmax_t scratch_bytes(const std::string& dir) {
+  std::uintmax_t total = 0;
+  std::error_code ec;
+  for (auto it = std::filesystem::recursive_directory_iterator(dir, ec); !ec && it != std::filesystem::recursive_directory_iterator();
+       it.increment(ec))
+    if (it->is_regular_file(ec)) total += it->file_size(ec);
+  return total;
 }
 
 void drain(int& fd, std::string& buf, bool& eof, size_t cap, bool* too_large) {
@@ -311,8 +325,12 @@ class Zygote {
       for (auto& [pid, c] : m_children) {
         if (c.result_fd >= 0) drain(c.result_fd, c.result, c.result_eof, k_max_result, &c.too_large);
         if (c.fault_fd >= 0) drain(c.fault_fd, c.fault, c.fault_eof, k_max_fault, nullptr);
-        if ((c.too_large || Clock::now() > c.deadline) && !c.killed) {
-          if (!c.too_large) c.timed_out = true;
+        if (!c.killed && !c.answered && Clock::now() >= c.next_scratch_check) {
+          c.next_scratch_check = Clock::now() + std::chrono::milliseconds(100);
+          c.scratch_full = scratch_bytes(c.scratch) > k_max_scratch;
+        }
+        if ((c.too_large || c.scratch_full || Clock::now() > c.deadline) && !c.killed) {
+          if (!c.too_large && !c.scratch_full) c.timed_out = true;
           c.killed = true;
           ::kill(-c.pid, SIGKILL);
           ::kill(c.pid, SIGKILL);
@@ -547,7 +565,7 @@ class Zygote {
     double wall_ms = std::chrono::duration<double, std::milli>(Clock::now() - c.start).count();
     Json r = {{"id", c.id},          {"result", c.result},          {"fault", c.fault},
               {"timed_out", c.timed_out}, {"result_too_large", c.too_large}, {"wall_ms", wall_ms},
-              {"reaped_abs_ms", now_ms()}};
+              {"scratch_full", c.scratch_full}, {"reaped_abs_ms", now_ms()}};
     if (ru) {
       r["cpu_ms"] = (ru->ru_utime.tv_sec + ru->ru_stime.tv_sec) * 1e3 + (ru->ru_utime.tv_usec + ru->ru_stime.tv_usec) / 1e3;
       r["max_rss_kb"] = ru->ru_maxrss;

@@ -5,6 +5,8 @@ final scene and trajectory and writes the result."""
 
 import builtins
 import difflib
+import errno
+import faulthandler
 import io
 import itertools
 import linecache
@@ -23,6 +25,7 @@ _PRIMITIVES = [n for n in core_primitives.__all__ if n != "RobotError"]
 _TYPES = [n for n in core_types.__all__ if n != "np"]
 _MAX_FRAMES = 12  # a traceback keeps the first and last frames in user code
 _memory_mb = 0
+_file_limit_mb = 64
 
 
 class LimitExceeded(BaseException):
@@ -108,10 +111,33 @@ def _frames(tb, user_files):
             for f in frames]
 
 
+def _type_name(e):
+    try:
+        return type(e).__name__
+    except BaseException:
+        return "Exception"
+
+
+def _syntax(e, filename):
+    err = SyntaxError(str(e))
+    err.filename = filename
+    err.lineno = 1
+    err.offset = 1
+    return err
+
+
+def _text(e):
+    try:
+        s = str(e)
+        return s if isinstance(s, str) else "<unprintable>"
+    except BaseException:
+        return "<unprintable>"
+
+
 def _error(e, user_files, known_names):
     kind = "exception"
-    message = str(e)
-    etype = type(e).__name__
+    message = _text(e)
+    etype = _type_name(e)
     if isinstance(e, SyntaxError):
         err = skl_parsing._syntax_error(e, e.filename or "")
         return err
@@ -130,7 +156,12 @@ def _error(e, user_files, known_names):
                    + (f"; closest: {', '.join(close)}" if close else ""))
     elif isinstance(e, MemoryError):
         kind = "limit"
-        message = "the code ran out of memory" + (f" (its limit is {_memory_mb} MB)" if _memory_mb else "")
+        detail = _text(e)
+        message = ("the code ran out of memory" + (f" (its limit is {_memory_mb} MB)" if _memory_mb else "")
+                   + (f": {detail}" if detail else ""))
+    elif isinstance(e, OSError) and getattr(e, "errno", None) == errno.EFBIG:
+        kind = "limit"
+        message = f"the code wrote a file larger than the {_file_limit_mb} MB limit of its scratch directory"
     elif isinstance(e, RecursionError):
         message = "maximum recursion depth exceeded (unbounded recursion?)"
     frames = _frames(e.__traceback__, user_files)
@@ -174,17 +205,26 @@ def run(request):
     random.seed(seed)
     np.random.seed(seed & 0xFFFFFFFF)
 
+    fired = []  # a limit raises once per rollout: a second signal must not land in the handler below
+
     def on_alarm(signum, frame):
-        raise WallTimeLimit(f"the code ran longer than the wall-clock limit of {request.get('wall_sec')} s")
+        if not fired:
+            fired.append(signum)
+            raise WallTimeLimit(f"the code ran longer than the wall-clock limit of {float(request.get('wall_sec', 0)):g} s")
 
     def on_xcpu(signum, frame):
-        raise CpuTimeLimit(f"the code used more than the CPU time limit of {request.get('cpu_sec')} s")
+        if not fired:
+            fired.append(signum)
+            raise CpuTimeLimit(f"the code used more than the CPU time limit of {float(request.get('cpu_sec', 0)):g} s")
 
     signal.signal(signal.SIGALRM, on_alarm)
     signal.signal(signal.SIGXCPU, on_xcpu)
     wall = float(request.get("wall_sec", 0))
     if wall > 0:
         signal.setitimer(signal.ITIMER_REAL, wall)
+        # Code that swallows the limit is killed later; this leaves its stack on the fault pipe first.
+        cpu = float(request.get("cpu_sec", wall)) or wall
+        faulthandler.dump_traceback_later(min(wall, cpu) + 0.5, exit=False, file=4)
 
     task = request["task"]
     skills = request.get("skills", {})
@@ -202,7 +242,7 @@ def run(request):
         try:
             task_code = compile(task["code"], task["file"], "exec", dont_inherit=True)
         except (SyntaxError, ValueError) as e:
-            error = _error(e if isinstance(e, SyntaxError) else SyntaxError(str(e)), user_files, known)
+            error = _error(e if isinstance(e, SyntaxError) else _syntax(e, task["file"]), user_files, known)
         else:
             tree, _ = skl_parsing.parse(task["code"], task["file"])
             calls = skl_parsing.called_names(tree) if tree is not None else []
@@ -211,7 +251,7 @@ def run(request):
                 try:
                     code = compile(skills[name]["code"], skills[name]["file"], "exec", dont_inherit=True)
                 except (SyntaxError, ValueError) as e:
-                    error = _error(e if isinstance(e, SyntaxError) else SyntaxError(str(e)), user_files, known)
+                    error = _error(e if isinstance(e, SyntaxError) else _syntax(e, skills[name]["file"]), user_files, known)
                     error["message"] = f"skill '{name}' does not compile: " + error["message"]
                     break
                 exec(code, ns, ns)
@@ -219,13 +259,22 @@ def run(request):
             if error is None:
                 exec(task_code, ns, ns)
     except BaseException as e:  # the code's own errors, exits and our limits alike
-        error = _error(e, user_files, known)
+        # No limit may interrupt the reporting itself.
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, signal.SIG_IGN)
+        signal.signal(signal.SIGXCPU, signal.SIG_IGN)
+        try:
+            error = _error(e, user_files, known)
+        except BaseException:
+            error = {"kind": "exception", "type": _type_name(e), "message": "<the exception cannot be described>",
+                     "frames": [], "file": "", "line": 0, "column": 0}
         if out.exceeded and error.get("kind") != "limit":
             error = {"kind": "limit", "type": "OutputLimit", "message": f"the code printed more than "
                      f"{request.get('output_limit')} characters", "frames": error.get("frames", []),
                      "file": error.get("file", ""), "line": error.get("line", 0), "column": 0}
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0)
+        faulthandler.cancel_dump_traceback_later()
         sys.stdout, sys.stderr = sys.__stdout__, sys.__stderr__
     if error is None and out.exceeded:
         error = {"kind": "limit", "type": "OutputLimit", "message": f"the code printed more than "
