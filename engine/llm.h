@@ -51,7 +51,9 @@ struct CallRecord {
   double latency_ms = 0;  // the successful attempt
   int attempts = 0;
   Usage usage;
-  std::string request_fingerprint;  // SHA-256 of the canonical request (what replay matches on)
+  // SHA-256 hex of "<endpoint>\n" + the canonical JSON (sorted keys) of the request body, e.g.
+  // "chat/completions\n{…}": what replay matches on. The base URL and API key are not part of it.
+  std::string request_fingerprint;
 };
 
 struct ChatResponse {
@@ -64,13 +66,23 @@ struct EmbeddingResponse {
   CallRecord call;
 };
 
-// Set from a SIGINT handler (cli/): an ongoing call aborts at once with ErrorKind::failed
-// "interrupted", and nothing is committed.
+// Set from a SIGINT handler (cli/): an ongoing call aborts within ~50 ms with ErrorKind::failed
+// "interrupted", and nothing is committed. A call started while it is set fails at once; the engine
+// never clears it (whoever set it does).
 std::atomic<bool>& llm_interrupt_flag();
 
+// One client per thread (it owns a libcurl handle and its connection cache).
+//
+// openai: HTTP with connect/total time limits per attempt; connection errors, timeouts, 429 and 5xx
+// are retried up to max_attempts with exponential backoff and jitter (Retry-After honoured, capped
+// at backoff_max_sec); other 4xx and malformed answers are not.
+// replay: answers from the cassette, matching on request_fingerprint; requests recorded more than
+// once are answered in recording order, the last answer repeating.
+// record: openai, and each successful exchange appended to the cassette (one line, fsync'd).
 class LlmClient {
  public:
-  // Errors: invalid configuration (unknown provider, bad URL, missing cassette for replay).
+  // Errors: invalid configuration (unknown provider, bad URL, no cassette named for replay/record,
+  // a malformed cassette naming file and line); not_found when the replay cassette does not exist.
   static Result<LlmClient> create(const LlmConfig& config);
   LlmClient(LlmClient&&) noexcept;
   LlmClient& operator=(LlmClient&&) noexcept;
@@ -80,7 +92,9 @@ class LlmClient {
   // after retries) or ErrorKind::failed (401 "the API key was refused by <base>", 403, 404 model
   // "model 'x' not found at <base>", 400 with the server's message, a malformed answer, a request
   // not in the cassette naming the closest recorded one), each message distinct and plain.
+  // A server that ignores `n` may return fewer choices than asked for.
   Result<ChatResponse> chat(const ChatRequest& request);
+  // Uses embed_model (ErrorKind::invalid when empty); no inputs: no call, no vectors.
   Result<EmbeddingResponse> embed(const std::vector<std::string>& inputs);
 
   const LlmConfig& config() const;

@@ -7,7 +7,7 @@ packages=(
   # build
   cmake ninja-build ccache g++ pkg-config
   # libraries
-  libgit2-dev libsqlite3-dev nlohmann-json3-dev libcli11-dev
+  libgit2-dev libsqlite3-dev nlohmann-json3-dev libcli11-dev libcurl4-openssl-dev libssl-dev
   # simulator and pictures
   libsimbody-dev libpng-dev
   # the Python runtime: Debian's own python3, numpy, scipy, PIL; pybind11; seccomp
