@@ -13,12 +13,13 @@
 #include <unordered_set>
 
 #include "engine/repo_impl.h"
+#include "engine/retrieval.h"
 
 namespace skl::engine {
 namespace fs = std::filesystem;
 namespace {
 
-constexpr int k_schema_version = 3;
+constexpr int k_schema_version = 4;  // 4: the retrieval tables (engine/retrieval.cpp)
 
 bool indexed_ref(const std::string& name) {
   return name.rfind("refs/heads/", 0) == 0 || name.rfind("refs/remotes/", 0) == 0 ||
@@ -436,6 +437,7 @@ void Index::create_schema() {
     CREATE TABLE IF NOT EXISTS tasks(ref TEXT NOT NULL, id TEXT NOT NULL, skill_id TEXT NOT NULL,
       instruction TEXT NOT NULL, PRIMARY KEY(ref, id)) WITHOUT ROWID;
   )sql");
+  exec(m_db, k_retrieval_schema);
   exec(m_db, ("PRAGMA user_version = " + std::to_string(k_schema_version)).c_str());
 }
 
@@ -465,6 +467,11 @@ void Index::open_or_create() {
   // inserts in memory. Both are limits, not allocations.
   exec(m_db, "PRAGMA mmap_size=1073741824; PRAGMA cache_size=-65536;");
   if (version == 0) create_schema();
+}
+
+sqlite3* Index::db() {
+  open_or_create();
+  return m_db;
 }
 
 void Index::rebuild() {
@@ -740,7 +747,9 @@ void Index::update_tip_state(const std::string& ref, const std::string& tip) {
       old_tasks = s.text(1);
     }
   }
+  RetrievalTables retrieval(m_db);
   if (old_skills != skills_tree || skills_tree.empty()) {
+    retrieval.clear_skills(ref);
     Stmt del(m_db, "DELETE FROM skills WHERE ref = ?1");
     del.bind(1, ref).run();
     Stmt deld(m_db, "DELETE FROM deps WHERE ref = ?1");
@@ -756,6 +765,7 @@ void Index::update_tip_state(const std::string& ref, const std::string& tip) {
           .bind(5, s.meta.description)
           .bind(6, git::hex(s.source_blob));
       ins.run();
+      retrieval.add_skill(ref, s.meta.id, s.meta.name, s.meta.description, s.source);
       for (const auto& called : called_names(s.source)) {
         const SkillFile* other = skills.by_name(called);
         if (other && other->meta.id != s.meta.id) {
@@ -766,6 +776,7 @@ void Index::update_tip_state(const std::string& ref, const std::string& tip) {
     }
   }
   if (old_tasks != tasks_tree || tasks_tree.empty()) {
+    retrieval.clear_tasks(ref);
     Stmt del(m_db, "DELETE FROM tasks WHERE ref = ?1");
     del.bind(1, ref).run();
     if (tasks_sub) {
@@ -782,6 +793,7 @@ void Index::update_tip_state(const std::string& ref, const std::string& tip) {
         ins.bind(1, ref).bind(2, task->id).bind(3, task->skill_id).bind(4, task->instruction);
         ins.run();
       }
+      retrieval.add_tasks_from_index(ref);
     }
   }
   Stmt up(m_db, "UPDATE refs SET skills_tree = ?2, tasks_tree = ?3 WHERE name = ?1");
@@ -789,6 +801,9 @@ void Index::update_tip_state(const std::string& ref, const std::string& tip) {
 }
 
 void Index::drop_ref(const std::string& ref) {
+  RetrievalTables retrieval(m_db);
+  retrieval.clear_tasks(ref);
+  retrieval.clear_skills(ref);
   for (const char* sql : {"DELETE FROM reach WHERE ref = ?1", "DELETE FROM skills WHERE ref = ?1",
                           "DELETE FROM deps WHERE ref = ?1", "DELETE FROM tasks WHERE ref = ?1",
                           "DELETE FROM refs WHERE name = ?1"}) {
@@ -819,6 +834,10 @@ std::string Index::dump() {
   table("skills", "SELECT ref, id, name, status, description, source FROM skills ORDER BY ref, id", 6);
   table("deps", "SELECT ref, skill_id, calls FROM deps ORDER BY ref, skill_id, calls", 3);
   table("tasks", "SELECT ref, id, skill_id, instruction FROM tasks ORDER BY ref, id", 4);
+  // The FTS5 tables mirror skills and tasks; the embeddings table is a cache of a model's answers,
+  // not a projection of history, and is left out.
+  table("skills_fts", "SELECT ref, id, name, doc FROM skills_fts ORDER BY ref, id", 4);
+  table("tasks_fts", "SELECT ref, id, instruction FROM tasks_fts ORDER BY ref, id", 3);
   return out.str();
 }
 

@@ -78,6 +78,8 @@ class Index {
   int64_t commit_count();
 
   std::string path() const { return m_path; }
+  // The open connection (engine/retrieval.cpp queries its tables on it); opens the file if needed.
+  sqlite3* db();
 
  private:
   void open_or_create();

@@ -2,10 +2,10 @@
 // interface lets the transfer loop wake every 50 ms to notice Ctrl-C, and keeps the connection
 // cache between calls.
 #include "engine/llm.h"
+#include "repo_format/sha256.h"
 
 #include <curl/curl.h>
 #include <fcntl.h>
-#include <openssl/evp.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -42,22 +42,6 @@ constexpr const char* k_chat = "chat/completions";
 constexpr const char* k_embeddings = "embeddings";
 constexpr size_t k_max_answer_bytes = size_t{256} << 20;  // a huge embeddings batch stays far below
 constexpr auto k_poll_step = std::chrono::milliseconds(50);  // how soon Ctrl-C is noticed
-
-// SHA-256 as 64 lowercase hex digits, from OpenSSL's libcrypto (already beside libcurl).
-std::string sha256_of(std::string_view data) {
-  unsigned char md[EVP_MAX_MD_SIZE];
-  unsigned int len = 0;
-  if (EVP_Digest(data.data(), data.size(), md, &len, EVP_sha256(), nullptr) != 1 || len != 32)
-    throw Fatal("SHA-256 failed (libcrypto)");
-  static const char k_hex[] = "0123456789abcdef";
-  std::string out;
-  out.reserve(64);
-  for (unsigned int i = 0; i < len; ++i) {
-    out.push_back(k_hex[md[i] >> 4]);
-    out.push_back(k_hex[md[i] & 0xf]);
-  }
-  return out;
-}
 
 struct CurlEasyDeleter {
   void operator()(CURL* h) const { curl_easy_cleanup(h); }
@@ -154,7 +138,7 @@ std::string now_iso8601() {
 }
 
 std::string fingerprint_of(const std::string& endpoint, const Json& body) {
-  return sha256_of(endpoint + "\n" + format::canonical(body));
+  return format::sha256_hex(endpoint + "\n" + format::canonical(body));
 }
 
 // The error text a server put in its body: OpenAI's {"error": {"message"}}, Ollama's and
@@ -890,7 +874,7 @@ Result<ChatResponse> LlmClient::chat(const ChatRequest& request) {
   if (request.max_tokens > 0) body["max_tokens"] = request.max_tokens;
 
   SKL_TRY(std::string canonical_body, checked_dump(body));
-  const std::string fingerprint = sha256_of(std::string(k_chat) + "\n" + canonical_body);
+  const std::string fingerprint = format::sha256_hex(std::string(k_chat) + "\n" + canonical_body);
   SKL_TRY(Impl::Exchange x, impl.call(k_chat, body, fingerprint));
   SKL_TRY(std::vector<std::string> choices, parse_choices(x.response, x.source));
   Usage usage = parse_usage(x.response);
@@ -910,7 +894,7 @@ Result<EmbeddingResponse> LlmClient::embed(const std::vector<std::string>& input
   }
   Json body = {{"model", impl.config.embed_model}, {"input", inputs}};
   SKL_TRY(std::string canonical_body, checked_dump(body));
-  const std::string fingerprint = sha256_of(std::string(k_embeddings) + "\n" + canonical_body);
+  const std::string fingerprint = format::sha256_hex(std::string(k_embeddings) + "\n" + canonical_body);
   SKL_TRY(Impl::Exchange x, impl.call(k_embeddings, body, fingerprint));
   SKL_TRY(auto vectors, parse_embeddings(x.response, inputs.size(), x.source));
   Usage usage = parse_usage(x.response);

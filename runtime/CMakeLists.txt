@@ -22,8 +22,9 @@ set(SKL_PY_CPP ${CMAKE_CURRENT_BINARY_DIR}/python_sources.cpp)
 string(REPLACE ";" "," SKL_PY_FILE_LIST "${SKL_PY_FILES}")
 add_custom_command(OUTPUT ${SKL_PY_CPP}
   COMMAND ${CMAKE_COMMAND} -DDIR=${CMAKE_CURRENT_SOURCE_DIR}/python -DOUT=${SKL_PY_CPP}
-          -DFILES=${SKL_PY_FILE_LIST} -P ${CMAKE_CURRENT_SOURCE_DIR}/embed_python.cmake
-  DEPENDS ${SKL_PY_DEPS} ${CMAKE_CURRENT_SOURCE_DIR}/embed_python.cmake
+          -DFILES=${SKL_PY_FILE_LIST} -DHEADER=runtime/python_sources.h -DNAMESPACE=skl::runtime
+          -DTYPE=EmbeddedSource -DFUNCTION=embedded_python_sources -P ${PROJECT_SOURCE_DIR}/scripts/embed_files.cmake
+  DEPENDS ${SKL_PY_DEPS} ${PROJECT_SOURCE_DIR}/scripts/embed_files.cmake
   COMMENT "Embedding runtime/python" VERBATIM)
 
 add_executable(skl-runtime zygote.cpp bindings.cpp sandbox.cpp protocol.cpp ${SKL_PY_CPP})

@@ -55,20 +55,35 @@ using Clock = std::chrono::steady_clock;
 
 // ---- the interpreter ---------------------------------------------------------------------------
 
+}  // namespace
+
+std::string module_of(std::string_view file) {
+  std::string m(file);
+  if (m == "__init__.py") return "";
+  if (is_package(m)) m.resize(m.size() - std::string_view("/__init__.py").size());
+  else if (m.size() > 3 && m.compare(m.size() - 3, 3, ".py") == 0) m.resize(m.size() - 3);
+  for (char& c : m)
+    if (c == '/') c = '.';
+  return m;
+}
+
+namespace {
+
 void load_embedded_modules() {
   py::module_ sys = py::module_::import("sys");
   py::module_ types = py::module_::import("types");
   py::dict modules = sys.attr("modules");
   py::object builtins = py::module_::import("builtins");
   for (const EmbeddedSource& s : embedded_python_sources()) {
-    py::object mod = types.attr("ModuleType")(s.module);
-    mod.attr("__file__") = std::string("<skl>/") + s.file;
-    if (s.package) mod.attr("__path__") = py::list();
-    modules[py::str(s.module)] = mod;
-    py::object code = builtins.attr("compile")(py::str(s.source), std::string("<skl>/") + s.file, "exec");
+    const std::string name = module_of(s.file);
+    const std::string file = "<skl>/" + std::string(s.file);
+    py::object mod = types.attr("ModuleType")(name);
+    mod.attr("__file__") = file;
+    if (is_package(s.file)) mod.attr("__path__") = py::list();
+    modules[py::str(name)] = mod;
+    py::object code = builtins.attr("compile")(py::str(std::string(s.source)), file, "exec");
     builtins.attr("exec")(code, mod.attr("__dict__"));
     // A submodule is also an attribute of its package (import utils.core_types).
-    std::string name = s.module;
     if (auto dot = name.rfind('.'); dot != std::string::npos)
       py::setattr(modules[py::str(name.substr(0, dot))], py::str(name.substr(dot + 1)), mod);
   }

@@ -8,6 +8,8 @@ packages=(
   cmake ninja-build ccache g++ pkg-config
   # libraries
   libgit2-dev libsqlite3-dev nlohmann-json3-dev libcli11-dev libcurl4-openssl-dev libssl-dev
+  # retrieval: the embedding matrix
+  libeigen3-dev
   # simulator and pictures
   libsimbody-dev libpng-dev
   # the Python runtime: Debian's own python3, numpy, scipy, PIL; pybind11; seccomp
