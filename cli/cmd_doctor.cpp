@@ -15,6 +15,7 @@ struct DoctorOptions {
 };
 
 void on_sigint(int) { engine::llm_interrupt_flag().store(true); }
+bool interrupted() { return engine::llm_interrupt_flag().load(); }
 
 int run_doctor(const DoctorOptions& o) {
   auto settings = effective_settings();
@@ -51,18 +52,30 @@ int run_doctor(const DoctorOptions& o) {
       j["chat"] = {{"ok", true}, {"latency_ms", r->call.latency_ms}, {"attempts", r->call.attempts},
                    {"answer", r->choices.empty() ? "" : r->choices[0]}};
       line("chat         " + config->model + ": " + buf);
+    } else if (interrupted()) {
+      j["chat"] = {{"ok", false}, {"problem", "interrupted"}};
+      line("chat         " + config->model + ": interrupted");
     } else {
       j["chat"] = {{"ok", false}, {"problem", r.error().message}};
       line("chat         " + config->model + ": unusable: " + r.error().message);
     }
   }
-  if (client && !config->embed_model.empty()) {
+  if (interrupted()) {
+    // Ctrl-C during the chat check: the embeddings were not checked, and nothing is known about them.
+    j["embeddings"] = {{"ok", false}, {"problem", "not checked: interrupted"}};
+    line("embeddings   not checked: interrupted");
+  } else if (client && !config->embed_model.empty()) {
     auto r = client->embed({"ok"});
     if (r && !r->vectors.empty()) {
       char buf[160];
-      std::snprintf(buf, sizeof buf, "ok, %.0f ms, dimension %zu", r->call.latency_ms, r->vectors[0].size());
-      j["embeddings"] = {{"ok", true}, {"latency_ms", r->call.latency_ms}, {"dimension", r->vectors[0].size()}};
+      std::snprintf(buf, sizeof buf, "ok, %.0f ms, %d attempt%s, dimension %zu", r->call.latency_ms, r->call.attempts,
+                    r->call.attempts == 1 ? "" : "s", r->vectors[0].size());
+      j["embeddings"] = {{"ok", true}, {"latency_ms", r->call.latency_ms}, {"attempts", r->call.attempts},
+                         {"dimension", r->vectors[0].size()}};
       line("embeddings   " + config->embed_model + ": " + buf);
+    } else if (interrupted()) {
+      j["embeddings"] = {{"ok", false}, {"problem", "interrupted"}};
+      line("embeddings   " + config->embed_model + ": interrupted");
     } else {
       embed_ok = false;
       std::string why = r ? "no vector came back" : r.error().message;
@@ -76,6 +89,8 @@ int run_doctor(const DoctorOptions& o) {
   std::signal(SIGINT, SIG_DFL);
   if (o.json) out(format::canonical(j));
   else out(text);
+  // Ctrl-C says nothing about the service: not "unusable" (exit 3), but interrupted, as skl search.
+  if (interrupted()) return report(Error::failed("interrupted", "the check was stopped before it finished; run 'skl doctor' again"));
   if (!chat_ok || !embed_ok)
     return report(Error::environment(std::string("the LLM service is not usable") + (chat_ok ? " for embeddings" : ""),
                                      "see docs/LLM.md; check llm.base_url, llm.model and the API key with 'skl config --list'"));
@@ -88,7 +103,7 @@ void setup_doctor(CLI::App& app) {
   auto o = std::make_shared<DoctorOptions>();
   auto* cmd = add_command(app, "doctor", "Check the configured LLM service: one tiny chat request and one embedding", o, run_doctor);
   cmd->add_flag("--json", o->json, "Print the findings as JSON");
-  cmd->footer("\nExit status: 0 usable, 3 unusable (the problem in plain words). Settings: skl config --list.\n");
+  cmd->footer("\nExit status: 0 usable, 1 interrupted, 3 unusable (the problem in plain words). Settings: skl config --list.\n");
 }
 
 }  // namespace skl::cli
