@@ -8,6 +8,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
@@ -191,6 +192,7 @@ Result<RolloutResult> result_from_json(const Json& j, const format::Scene& scene
     if (j.contains("output_chars")) r.output_chars = static_cast<std::uint64_t>(std::max(0.0, num(j.at("output_chars"), "output_chars")));
     r.skills = strings(j, "skills", 10000, 200);
     r.warnings = strings(j, "warnings", 1000, 2000);
+    r.grasped = strings(j, "grasped", 100000, 200);
     r.sim_time = std::max(0.0, num(member(j, "sim_time"), "sim_time"));
     if (j.contains("error") && !j.at("error").is_null()) r.error = code_error_from(j.at("error"));
     auto fin = format::scene_from_json(member(j, "final_scene"), "the rollout's final scene");
@@ -205,6 +207,9 @@ Result<RolloutResult> result_from_json(const Json& j, const format::Scene& scene
       for (double c : b.position)
         if (!std::isfinite(c)) throw Bad("object '" + b.id + "' has a position that is not finite");
     }
+    for (const auto& id : r.grasped)
+      if (std::none_of(scene.objects.begin(), scene.objects.end(), [&](const format::SceneObject& o) { return o.id == id; }))
+        throw Bad("'grasped' names '" + id + "', which is not an object of the scene");
     r.final_scene = std::move(*fin);
     r.final_scene.name = scene.name;
     if (j.contains("trajectory")) r.trajectory = trajectory_from(j.at("trajectory"), scene);
@@ -462,6 +467,12 @@ Result<RolloutResult> interpret(const Json& z, const format::Scene& scene,
 }  // namespace
 
 Result<std::pair<std::uint64_t, RolloutResult>> Runtime::wait() {
+  SKL_TRY(auto done, wait_each());
+  if (!done.second) return done.second.error();
+  return std::pair<std::uint64_t, RolloutResult>{done.first, std::move(*done.second)};
+}
+
+Result<std::pair<std::uint64_t, Result<RolloutResult>>> Runtime::wait_each() {
   Impl& m = *m_impl;
   if (m.pending.empty()) return Error{ErrorKind::invalid, "no rollout is running", ""};
   Json z;
@@ -482,8 +493,8 @@ Result<std::pair<std::uint64_t, RolloutResult>> Runtime::wait() {
   }
   std::uint64_t id = z.value("id", 0ull);
   auto node = m.pending.extract(id);
-  SKL_TRY(RolloutResult r, interpret(z, node.mapped().scene, node.mapped().sources, node.mapped().limits));
-  return std::pair<std::uint64_t, RolloutResult>{id, std::move(r)};
+  return std::pair<std::uint64_t, Result<RolloutResult>>{
+      id, interpret(z, node.mapped().scene, node.mapped().sources, node.mapped().limits)};
 }
 
 Result<RolloutResult> Runtime::run(const RolloutRequest& rq) {

@@ -67,6 +67,7 @@ struct RolloutResult {
   std::uint64_t output_chars = 0;     // printed in total
   std::vector<std::string> warnings;  // the simulator's (arm touched an object, nothing grasped…)
   std::vector<std::string> skills;    // skills loaded, in load order
+  std::vector<std::string> grasped;   // ids of objects the gripper held at some point
   std::optional<sim::Trajectory> trajectory;
   double sim_time = 0;                // simulated seconds
   double wall_ms = 0, cpu_ms = 0;     // the child process's
@@ -98,6 +99,9 @@ class Runtime {
   // Several rollouts at once: submit returns a ticket; wait returns the next finished rollout.
   Result<std::uint64_t> submit(const RolloutRequest& request);
   Result<std::pair<std::uint64_t, RolloutResult>> wait();
+  // The same, keeping the ticket when that rollout failed (a scene that cannot be set up): the
+  // outer error is the runtime's own failure, the inner one the rollout's.
+  Result<std::pair<std::uint64_t, Result<RolloutResult>>> wait_each();
 
   // Parsing helpers (runtime/python/skl_parsing.py), run in skl-runtime with Python's ast.
   // what: "split" (one function + flat task code; args: expected function name), "header",

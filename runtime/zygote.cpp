@@ -254,6 +254,7 @@ double now_ms() {
   // The code may have left suction on with an object held: what it holds is part of the scene.
   out["final_scene"] = format::to_json(world->scene());
   out["warnings"] = world->warnings();
+  out["grasped"] = world->grasped();
   out["sim_time"] = world->time();
   if (rq.trajectory) out["trajectory"] = trajectory_json(world->trajectory());
   finish(out, 0);

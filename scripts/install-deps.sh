@@ -16,6 +16,8 @@ packages=(
   python3-dev pybind11-dev python3-numpy python3-scipy python3-pil libseccomp-dev
   # tests
   googletest libgtest-dev git lighttpd man-db
+  # skl test's JUnit output is validated against a schema (xmllint); TAP is parsed with perl's TAP::Parser
+  libxml2-utils perl
 )
 
 missing=()

@@ -74,6 +74,7 @@ struct World::Impl {
   Trajectory traj;
   SimStats stats;
   std::vector<std::string> warnings;
+  std::vector<std::string> grasped;  // ids of objects grasped at some point, in first-grasp order
 
   Pose tool() const { return forward_kinematics(q); }
   // Shapes in W and their boxes, recomputed only when the body has moved (most bodies sleep
@@ -406,6 +407,7 @@ struct World::Impl {
     std::set<int> near = touching_closure({best});
     near.erase(best);
     held = best;
+    if (std::find(grasped.begin(), grasped.end(), ids[best]) == grasped.end()) grasped.push_back(ids[best]);
     v[best] = {}, w[best] = {};
     X_GH = inverse(tool()) * X[best];
     for (int j : near)
@@ -508,6 +510,7 @@ double World::time() const { return m_impl->t; }
 const Trajectory& World::trajectory() const { return m_impl->traj; }
 const SimStats& World::stats() const { return m_impl->stats; }
 const std::vector<std::string>& World::warnings() const { return m_impl->warnings; }
+const std::vector<std::string>& World::grasped() const { return m_impl->grasped; }
 
 format::Scene World::scene() const {
   format::Scene s = m_impl->scene;

@@ -79,6 +79,9 @@ class World {
   const SimStats& stats() const;
   // Warnings collected so far (arm touching objects, nothing grasped, settle timeouts…).
   const std::vector<std::string>& warnings() const;
+  // Ids of the objects the gripper has held during the rollout, in first-grasp order (the test
+  // oracle's collateral: what moved without being picked up).
+  const std::vector<std::string>& grasped() const;
   // FNV-1a of the bytes of every pose, velocity, joint angle, grasp and the time.
   std::uint64_t state_hash() const;
 
@@ -120,6 +123,10 @@ struct Perturbation {
   double jitter_mm = 0, jitter_deg = 0, friction_scale = 0;
 };
 format::Scene perturb(const format::Scene& scene, const Perturbation& p, std::uint64_t seed);
+
+// The simulator's behaviour version, part of every cached test result's key (engine/testing.cpp):
+// bump it with any change to sim/ that can move an object differently.
+inline constexpr const char* k_simulator_version = "skl-sim-1 (Simbody 3.7)";
 
 // Physical constants of objects whose record leaves them out.
 constexpr double k_default_block_mass = 0.1;   // kg

@@ -1,0 +1,51 @@
+#include "cli/rollout.h"
+
+#include <filesystem>
+
+#include "cli/common.h"
+#include "repo_format/json_io.h"
+#include "sim/scene_spec.h"
+
+namespace skl::cli {
+
+namespace fs = std::filesystem;
+
+Result<format::Scene> load_scene(const std::string& arg, engine::Repo* repo, std::uint64_t seed) {
+  std::error_code ec;
+  std::string path;
+  if (arg == "-" || fs::is_regular_file(arg, ec)) path = arg;
+  else if (repo && fs::is_regular_file(repo->workdir() + "scenes/" + arg + ".json", ec)) path = repo->workdir() + "scenes/" + arg + ".json";
+  if (!path.empty()) {
+    SKL_TRY(std::string text, read_input_file(path));
+    SKL_TRY(format::Json j, format::parse_json(text, path == "-" ? "<stdin>" : path));
+    return format::scene_from_json(j, path == "-" ? "<stdin>" : path);
+  }
+  bool looks_like_path = arg.find('/') != std::string::npos || arg.ends_with(".json");
+  if (looks_like_path) return Error::not_found("no scene file '" + arg + "'", "give a scene file, a saved scene's name, or a spec such as \"3 red blocks\"");
+  auto spec = sim::scene_from_spec(arg, seed);
+  if (!spec)
+    return Error::not_found("'" + arg + "' is not a scene file" + std::string(repo ? ", a saved scene" : "") +
+                                " or a scene spec (" + spec.error().message + ")",
+                            "give a scene file, a saved scene's name, or a spec such as \"3 red blocks\"");
+  return spec;
+}
+
+
+std::string error_text(const runtime::CodeError& e) {
+  std::string what = e.kind == "syntax"  ? "the code does not compile"
+                     : e.kind == "limit" ? "the rollout was stopped"
+                     : e.kind == "exit"  ? "the code ended the rollout"
+                     : e.kind == "crash" ? "the code crashed the interpreter"
+                                         : "the code raised " + e.type;
+  std::string s = what + ": " + e.message;
+  if (e.kind == "syntax" && !e.file.empty())
+    s += "\n  at " + e.file + " line " + std::to_string(e.line) + ", column " + std::to_string(e.column);
+  for (auto it = e.frames.rbegin(); it != e.frames.rend(); ++it) {
+    s += std::string(it == e.frames.rbegin() ? "\n  at " : "\n  called from ") + it->file + " line " +
+         std::to_string(it->line) + (it->function == "<module>" ? "" : ", in " + it->function);
+    if (!it->text.empty()) s += "\n      " + it->text;
+  }
+  return s;
+}
+
+}  // namespace skl::cli

@@ -1,0 +1,541 @@
+#include "engine/testing.h"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <thread>
+
+#include "engine/index.h"
+#include "engine/repo_impl.h"
+#include "engine/tasks.h"
+#include "repo_format/sha256.h"
+#include "runtime/runtime.h"
+#include "sim/pictures.h"
+#include "sim/world.h"
+
+namespace skl::engine {
+namespace {
+
+namespace fs = std::filesystem;
+using format::Json;
+
+constexpr const char* k_notes_ref = "refs/notes/skl-tests";
+
+std::uint64_t mix(std::uint64_t x) {  // splitmix64's finaliser: trial seeds from a task's seed
+  x += 0x9e3779b97f4a7c15ull;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ull;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebull;
+  return x ^ (x >> 31);
+}
+
+Outcome outcome_from(std::string_view s) {
+  for (Outcome o : {Outcome::pass, Outcome::fail, Outcome::flaky, Outcome::error, Outcome::skip})
+    if (to_string(o) == s) return o;
+  throw format::PathError{"$.result", "unknown result '" + std::string(s) + "'"};
+}
+
+Json verdict_json(const Verdict& v) {
+  Json objects = Json::array();
+  for (const auto& o : v.objects)
+    objects.push_back({{"id", o.id}, {"matched", o.matched}, {"xy_error_mm", o.xy_error_mm}, {"z_error_mm", o.z_error_mm},
+                       {"yaw_error_deg", o.yaw_error_deg}, {"ok", o.ok}, {"text", o.text}});
+  Json checks = Json::array();
+  for (const auto& c : v.checks) checks.push_back({{"expr", c.expr}, {"ok", c.ok}, {"text", c.text}});
+  return {{"pass", v.pass}, {"reason", v.reason}, {"objects", objects}, {"checks", checks}, {"collateral", v.collateral}};
+}
+
+Verdict verdict_from(const Json& j) {
+  Verdict v;
+  v.pass = j.at("pass").get<bool>();
+  v.reason = j.at("reason").get<std::string>();
+  for (const auto& o : j.at("objects")) {
+    ObjectDiagnostic d;
+    d.id = o.at("id").get<std::string>();
+    d.matched = o.at("matched").get<std::string>();
+    d.xy_error_mm = o.at("xy_error_mm").get<double>();
+    d.z_error_mm = o.at("z_error_mm").get<double>();
+    d.yaw_error_deg = o.at("yaw_error_deg").get<double>();
+    d.ok = o.at("ok").get<bool>();
+    d.text = o.at("text").get<std::string>();
+    v.objects.push_back(std::move(d));
+  }
+  for (const auto& c : j.at("checks"))
+    v.checks.push_back({c.at("expr").get<std::string>(), c.at("ok").get<bool>(), c.at("text").get<std::string>()});
+  v.collateral = j.at("collateral").get<std::vector<std::string>>();
+  return v;
+}
+
+// Written atomically: a killed run leaves the old entry or none, never half of one.
+void write_file_atomic(const std::string& path, const std::string& text) {
+  std::string tmp = path + ".tmp." + std::to_string(::getpid());
+  {
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    f << text;
+    if (!f.flush()) {
+      std::error_code ec;
+      fs::remove(tmp, ec);
+      return;  // a cache that cannot be written only costs time next run
+    }
+  }
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  if (ec) fs::remove(tmp, ec);
+}
+
+std::string one_line(std::string s) {
+  if (auto nl = s.find('\n'); nl != std::string::npos) s.resize(nl);
+  return s;
+}
+
+std::string error_reason(const runtime::CodeError& e) {
+  std::string what = e.kind == "syntax"  ? "the code does not compile"
+                     : e.kind == "limit" ? "the rollout was stopped"
+                     : e.kind == "exit"  ? "the code ended the rollout"
+                     : e.kind == "crash" ? "the code crashed"
+                                         : e.type;
+  std::string s = what + ": " + one_line(e.message);
+  if (!e.file.empty()) s += " (" + e.file + " line " + std::to_string(e.line) + ")";
+  return s;
+}
+
+Json code_error_json(const runtime::CodeError& e) {
+  return {{"kind", e.kind}, {"type", e.type}, {"message", e.message}, {"file", e.file}, {"line", e.line}};
+}
+
+// Everything a trial's outcome depends on, hashed: the task record, the sources of every skill
+// the code can reach, the simulator's and the oracle's versions and the run's settings.
+std::string cache_key(const format::Task& task, const std::map<std::string, std::string>& sources,
+                      const std::map<std::string, std::vector<std::string>>& calls, const std::string& skill_name,
+                      const TestOptions& o, const Tolerances& tol) {
+  std::set<std::string> reach;
+  std::vector<std::string> todo = called_names(task.code);
+  todo.push_back(skill_name);
+  while (!todo.empty()) {
+    std::string n = todo.back();
+    todo.pop_back();
+    if (!sources.count(n) || !reach.insert(n).second) continue;
+    if (auto it = calls.find(n); it != calls.end()) todo.insert(todo.end(), it->second.begin(), it->second.end());
+  }
+  Json skills = Json::object();
+  for (const auto& n : reach) skills[n] = sources.at(n);
+  Json key = {{"oracle", k_oracle_version},
+              {"simulator", sim::k_simulator_version},
+              {"task", format::to_json(task)},
+              {"skills", skills},
+              {"trials", o.trials},
+              {"jitter", {o.jitter_mm, o.jitter_deg}},
+              {"tolerances", {tol.xy_mm, tol.z_mm, tol.yaw_deg, tol.collateral_mm}},
+              {"time_limit", o.time_limit_sec}};
+  return format::sha256_hex(format::canonical(key));
+}
+
+Outcome combine(const std::vector<TrialResult>& trials, int& passed) {
+  passed = 0;
+  int skipped = 0, errors = 0;
+  for (const auto& t : trials) {
+    passed += t.outcome == Outcome::pass;
+    skipped += t.outcome == Outcome::skip;
+    errors += t.outcome == Outcome::error;
+  }
+  const int n = static_cast<int>(trials.size());
+  if (passed == n) return Outcome::pass;
+  if (skipped == n) return Outcome::skip;
+  if (passed > 0) return Outcome::flaky;
+  if (errors == n - skipped) return Outcome::error;
+  return Outcome::fail;
+}
+
+Tolerances tolerances_of(RepoImpl& r, const git_tree* tree) {
+  Tolerances tol;
+  if (auto text = git::read_blob_at(r.raw(), tree, format::k_config_path)) {
+    if (auto j = format::parse_json(*text, format::k_config_path)) {
+      if (auto c = format::config_from_json(*j, format::k_config_path)) {
+        tol.xy_mm = c->tolerance_xy_mm;
+        tol.z_mm = c->tolerance_z_mm;
+        tol.yaw_deg = c->tolerance_yaw_deg;
+      }
+    }
+  }
+  return tol;
+}
+
+}  // namespace
+
+std::string_view to_string(Outcome o) {
+  switch (o) {
+    case Outcome::pass: return "PASS";
+    case Outcome::fail: return "FAIL";
+    case Outcome::flaky: return "FLAKY";
+    case Outcome::error: return "ERROR";
+    case Outcome::skip: return "SKIP";
+  }
+  return "?";
+}
+
+int TestRun::passed() const { return static_cast<int>(std::count_if(results.begin(), results.end(), [](auto& r) { return r.outcome == Outcome::pass; })); }
+int TestRun::failed() const {
+  return static_cast<int>(std::count_if(results.begin(), results.end(), [](auto& r) { return r.outcome == Outcome::fail || r.outcome == Outcome::error; }));
+}
+int TestRun::flaky() const { return static_cast<int>(std::count_if(results.begin(), results.end(), [](auto& r) { return r.outcome == Outcome::flaky; })); }
+int TestRun::skipped() const { return static_cast<int>(std::count_if(results.begin(), results.end(), [](auto& r) { return r.outcome == Outcome::skip; })); }
+int TestRun::errors() const { return static_cast<int>(std::count_if(results.begin(), results.end(), [](auto& r) { return r.outcome == Outcome::error; })); }
+
+std::vector<std::string> with_callers(const std::map<std::string, std::vector<std::string>>& calls,
+                                      const std::vector<std::string>& names) {
+  std::set<std::string> out(names.begin(), names.end());
+  for (bool grew = true; grew;) {
+    grew = false;
+    for (const auto& [caller, callees] : calls)
+      if (!out.count(caller) && std::any_of(callees.begin(), callees.end(), [&](const std::string& c) { return out.count(c) > 0; }))
+        grew = out.insert(caller).second || grew;
+  }
+  return {out.begin(), out.end()};
+}
+
+Json to_json(const TaskResult& r) {
+  Json trials = Json::array();
+  for (const auto& t : r.trial_results)
+    trials.push_back({{"result", to_string(t.outcome)},
+                      {"seed", t.seed},
+                      {"reason", t.reason},
+                      {"oracle", verdict_json(t.verdict)},
+                      {"error", t.error ? *t.error : Json(nullptr)},
+                      {"initial_scene", format::to_json(t.initial_scene)},
+                      {"final_scene", format::to_json(t.final_scene)},
+                      {"wall_ms", t.wall_ms}});
+  return {{"task", r.task_id},   {"skill", r.skill},         {"skill_id", r.skill_id}, {"instruction", r.instruction},
+          {"result", to_string(r.outcome)}, {"passed", r.passed}, {"trials", r.trials}, {"reason", r.reason},
+          {"trial_results", trials}, {"cached", r.cached}, {"cache_key", r.cache_key}, {"rollout_ms", r.rollout_ms},
+          {"pictures", r.pictures}};
+}
+
+Result<TaskResult> task_result_from_json(const Json& j) {
+  try {
+    TaskResult r;
+    r.task_id = j.at("task").get<std::string>();
+    r.skill = j.at("skill").get<std::string>();
+    r.skill_id = j.at("skill_id").get<std::string>();
+    r.instruction = j.at("instruction").get<std::string>();
+    r.outcome = outcome_from(j.at("result").get<std::string>());
+    r.passed = j.at("passed").get<int>();
+    r.trials = j.at("trials").get<int>();
+    r.reason = j.at("reason").get<std::string>();
+    r.cached = j.at("cached").get<bool>();
+    r.cache_key = j.at("cache_key").get<std::string>();
+    r.rollout_ms = j.at("rollout_ms").get<double>();
+    r.pictures = j.at("pictures").get<std::vector<std::string>>();
+    for (const auto& t : j.at("trial_results")) {
+      TrialResult tr;
+      tr.outcome = outcome_from(t.at("result").get<std::string>());
+      tr.seed = t.at("seed").get<std::uint64_t>();
+      tr.reason = t.at("reason").get<std::string>();
+      tr.verdict = verdict_from(t.at("oracle"));
+      if (!t.at("error").is_null()) tr.error = t.at("error");
+      tr.initial_scene = format::scene_from_json_at(t.at("initial_scene"), "$.initial_scene");
+      tr.final_scene = format::scene_from_json_at(t.at("final_scene"), "$.final_scene");
+      tr.wall_ms = t.at("wall_ms").get<double>();
+      r.trial_results.push_back(std::move(tr));
+    }
+    return r;
+  } catch (const format::PathError& e) {
+    return Error::invalid("a cached test result does not read: " + e.path + ": " + e.message);
+  } catch (const std::exception& e) {
+    return Error::invalid(std::string("a cached test result does not read: ") + e.what());
+  }
+}
+
+Json to_json(const TestRun& run) {
+  Json tasks = Json::array();
+  for (const auto& r : run.results) tasks.push_back(to_json(r));
+  return {{"commit", run.commit},
+          {"tasks", tasks},
+          {"summary",
+           {{"passed", run.passed()}, {"failed", run.failed()}, {"flaky", run.flaky()}, {"skipped", run.skipped()},
+            {"errors", run.errors()}, {"total", run.results.size()}}},
+          {"rollouts", run.rollouts},
+          {"cached", run.cached},
+          {"jobs", run.jobs},
+          {"wall_ms", run.wall_ms},
+          {"scope_skills", run.scope_skills}};
+}
+
+Result<TestRun> run_tests(Repo& repo, const TestOptions& o) {
+  const auto t0 = std::chrono::steady_clock::now();
+  if (o.trials < 1 || o.trials > 1000) return Error::invalid("--trials must be between 1 and 1000");
+  if (o.jitter_mm < 0 || o.jitter_deg < 0) return Error::invalid("--jitter takes non-negative millimetres and degrees");
+  if (o.shard_count < 1 || o.shard_index < 1 || o.shard_index > o.shard_count)
+    return Error::invalid("--shard I/N needs 1 <= I <= N");
+  RepoImpl& r = repo.impl();
+  TestRun run;
+  SKL_TRY(run.commit, resolve_commit(repo, o.rev));
+  git::Commit commit = git::lookup_commit(r.raw(), *git::parse_oid(run.commit));
+  git::Tree tree = git::commit_tree(commit.get());
+  const Tolerances tol = tolerances_of(r, tree.get());
+  TreeSkills skills = r.read_skills(tree.get());
+
+  std::map<std::string, std::string> sources;  // name → source, as the rollouts will see them
+  for (const auto& f : skills.skills) sources[f.meta.name] = f.source;
+  for (const auto& [name, src] : o.skill_sources) sources[name] = src;
+  std::map<std::string, std::vector<std::string>> calls;
+  for (const auto& [name, src] : sources)
+    for (const auto& c : called_names(src))
+      if (c != name && sources.count(c)) calls[name].push_back(c);
+
+  SKL_TRY(std::vector<TaskEntry> tasks, list_tasks(repo, o.tasks_rev.empty() ? run.commit : o.tasks_rev));
+  // The skill a task belongs to, by id at the skills' revision (a rename keeps the id).
+  for (auto& t : tasks)
+    if (const SkillFile* f = skills.by_id(t.task.skill_id)) t.skill_name = f->meta.name;
+
+  // ---- scope ----
+  std::vector<const TaskEntry*> scope;
+  if (!o.task.empty()) {
+    SKL_TRY(TaskEntry one, find_task(repo, o.task, o.tasks_rev.empty() ? run.commit : o.tasks_rev));
+    for (const auto& t : tasks)
+      if (t.task.id == one.task.id) scope.push_back(&t);
+    run.scope_skills = {one.skill_name};
+  } else {
+    std::vector<std::string> named;
+    std::set<std::string> changed_tasks;
+    for (const auto& n : o.skills) {
+      if (!sources.count(n)) {
+        std::string hint = "run 'skl status' to list the skills";
+        return Error::not_found("no skill named '" + n + "'", hint);
+      }
+      named.push_back(n);
+    }
+    if (!o.changed_since.empty()) {
+      SKL_TRY(std::string base, resolve_commit(repo, o.changed_since));
+      git::Commit bc = git::lookup_commit(r.raw(), *git::parse_oid(base));
+      git::Tree bt = git::commit_tree(bc.get());
+      TreeSkills old_skills = r.read_skills(bt.get());
+      for (const auto& [name, src] : sources) {
+        const SkillFile* f = old_skills.by_name(name);
+        if (!f || f->source != src) named.push_back(name);
+      }
+      SKL_TRY(auto old_tasks, list_tasks(repo, base));
+      std::map<std::string, std::string> old_blobs;
+      for (const auto& t : old_tasks) old_blobs[t.task.id] = t.blob;
+      for (const auto& t : tasks)
+        if (old_blobs[t.task.id] != t.blob) changed_tasks.insert(t.task.id);
+    }
+    const bool everything = o.skills.empty() && o.changed_since.empty();
+    std::vector<std::string> closure = with_callers(calls, named);
+    std::set<std::string> in(closure.begin(), closure.end());
+    for (const auto& t : tasks)
+      if (everything || in.count(t.skill_name) || changed_tasks.count(t.task.id)) scope.push_back(&t);
+    if (everything)
+      for (const auto& [name, src] : sources) in.insert(name);
+    run.scope_skills.assign(in.begin(), in.end());
+  }
+  // Shards split the id-sorted list round-robin: every task in exactly one shard, whatever N.
+  if (o.shard_count > 1) {
+    std::vector<const TaskEntry*> mine;
+    for (size_t i = 0; i < scope.size(); ++i)
+      if (static_cast<int>(i % static_cast<size_t>(o.shard_count)) == o.shard_index - 1) mine.push_back(scope[i]);
+    scope = std::move(mine);
+  }
+
+  // ---- the cache ----
+  const std::string cache_dir = r.skl_dir + "test-cache/";
+  std::error_code ec;
+  fs::create_directories(cache_dir, ec);
+  run.jobs = o.jobs > 0 ? o.jobs : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  run.results.resize(scope.size());
+  std::vector<size_t> todo;
+  int done = 0;
+  for (size_t i = 0; i < scope.size(); ++i) {
+    const TaskEntry& te = *scope[i];
+    TaskResult& tr = run.results[i];
+    tr.task_id = te.task.id;
+    tr.skill = te.skill_name;
+    tr.skill_id = te.task.skill_id;
+    tr.instruction = te.task.instruction;
+    tr.cache_key = cache_key(te.task, sources, calls, te.skill_name, o, tol);
+    if (o.use_cache) {
+      std::ifstream f(cache_dir + tr.cache_key + ".json", std::ios::binary);
+      if (f) {
+        std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+        auto j = format::parse_json(text, "test cache");
+        if (j) {
+          auto cached = task_result_from_json(*j);
+          if (cached && cached->task_id == tr.task_id) {
+            cached->cached = true;
+            cached->skill = tr.skill;  // names may have changed, the behaviour has not
+            cached->instruction = tr.instruction;
+            cached->pictures.clear();
+            tr = std::move(*cached);
+            ++run.cached;
+            ++done;
+            if (o.progress) o.progress(done, static_cast<int>(scope.size()), run.cached, tr.task_id);
+            continue;
+          }
+        }
+      }
+    }
+    tr.trials = o.trials;
+    tr.trial_results.resize(static_cast<size_t>(o.trials));
+    todo.push_back(i);
+  }
+
+  // ---- the rollouts ----
+  if (!todo.empty()) {
+    SKL_TRY(runtime::Runtime rt, runtime::Runtime::start());
+    struct Job {
+      size_t task, trial;
+    };
+    std::vector<Job> jobs;
+    for (size_t i : todo)
+      for (size_t k = 0; k < static_cast<size_t>(o.trials); ++k) jobs.push_back({i, k});
+    std::map<std::uint64_t, Job> running;
+    std::vector<int> remaining(scope.size(), o.trials);
+    size_t next = 0;
+    const bool jitter = o.jitter_mm > 0 || o.jitter_deg > 0;
+    Tolerances trial_tol = tol;
+    // Under jitter an object that follows a moved reference may land up to the jitter away from
+    // where it landed when the task was recorded: the match allows that much more.
+    trial_tol.xy_mm += o.jitter_mm;
+    trial_tol.yaw_deg += o.jitter_deg;
+    auto submit = [&](const Job& jb) -> Status {
+      const TaskEntry& te = *scope[jb.task];
+      TrialResult& trial = run.results[jb.task].trial_results[jb.trial];
+      std::uint64_t base = te.task.seeds.count("rollout") ? static_cast<std::uint64_t>(te.task.seeds.at("rollout")) : 0;
+      trial.seed = jitter || jb.trial > 0 ? mix(base + jb.trial + 1) : base;
+      runtime::RolloutRequest rq;
+      rq.scene = jitter ? sim::perturb(te.task.scene, {o.jitter_mm, o.jitter_deg, 0}, trial.seed) : te.task.scene;
+      trial.initial_scene = rq.scene;
+      rq.task = {"", format::task_path(te.task.id), te.task.code};
+      for (const auto& [name, src] : sources) rq.skills.push_back({name, format::skill_source_path(name), src});
+      rq.limits.wall_sec = o.time_limit_sec;
+      rq.seed = trial.seed;
+      SKL_TRY(std::uint64_t ticket, rt.submit(rq));
+      running[ticket] = jb;
+      ++run.rollouts;
+      return ok();
+    };
+    while (next < jobs.size() || !running.empty()) {
+      while (next < jobs.size() && static_cast<int>(running.size()) < run.jobs) SKL_TRY_STATUS(submit(jobs[next++]));
+      SKL_TRY(auto finished, rt.wait_each());
+      Job jb = running.at(finished.first);
+      running.erase(finished.first);
+      const TaskEntry& te = *scope[jb.task];
+      TrialResult& trial = run.results[jb.task].trial_results[jb.trial];
+      if (!finished.second) {
+        const Error& e = finished.second.error();
+        if (e.kind == ErrorKind::environment) return e;
+        trial.outcome = e.kind == ErrorKind::invalid ? Outcome::skip : Outcome::error;
+        trial.reason = e.message;
+        trial.final_scene = trial.initial_scene;
+      } else {
+        const runtime::RolloutResult& res = *finished.second;
+        trial.final_scene = res.final_scene;
+        trial.wall_ms = res.wall_ms;
+        if (res.error) {
+          trial.outcome = Outcome::error;
+          trial.reason = error_reason(*res.error);
+          trial.error = code_error_json(*res.error);
+          trial.verdict.collateral = collateral(trial.initial_scene, res.final_scene, res.grasped, tol.collateral_mm);
+        } else {
+          const format::Scene* expected = te.task.final_scene ? &*te.task.final_scene : nullptr;
+          if (!expected && te.task.checks.empty()) {
+            trial.outcome = Outcome::fail;
+            trial.reason = "the task records neither a final scene nor checks";
+          } else {
+            trial.verdict = judge(te.task.checks, expected, trial.initial_scene, res.final_scene, res.grasped, trial_tol);
+            trial.outcome = trial.verdict.pass ? Outcome::pass : Outcome::fail;
+            trial.reason = trial.verdict.pass ? "" : trial.verdict.reason;
+          }
+        }
+      }
+      if (--remaining[jb.task] == 0) {
+        TaskResult& tr = run.results[jb.task];
+        tr.outcome = combine(tr.trial_results, tr.passed);
+        tr.rollout_ms = 0;
+        for (const auto& t : tr.trial_results) tr.rollout_ms += t.wall_ms;
+        for (const auto& t : tr.trial_results)
+          if (t.outcome != Outcome::pass) {
+            tr.reason = t.reason;
+            break;
+          }
+        if (tr.outcome == Outcome::flaky)
+          tr.reason = std::to_string(tr.passed) + " of " + std::to_string(tr.trials) + " trials passed; " + tr.reason;
+        write_file_atomic(cache_dir + tr.cache_key + ".json", format::canonical(to_json(tr)));
+        ++done;
+        if (o.progress) o.progress(done, static_cast<int>(scope.size()), run.cached, tr.task_id);
+      }
+    }
+  }
+
+  // ---- pictures of failing tasks: expected (the recorded final scene) beside actual ----
+  if (!o.artifacts_dir.empty()) {
+    for (size_t i = 0; i < scope.size(); ++i) {
+      TaskResult& tr = run.results[i];
+      if (tr.outcome != Outcome::fail && tr.outcome != Outcome::flaky && tr.outcome != Outcome::error) continue;
+      const TrialResult* bad = nullptr;
+      for (const auto& t : tr.trial_results)
+        if (t.outcome != Outcome::pass) {
+          bad = &t;
+          break;
+        }
+      if (!bad) continue;
+      std::string dir = o.artifacts_dir + "/" + tr.task_id + "/";
+      fs::create_directories(dir, ec);
+      if (ec) return Error::environment("cannot create '" + dir + "': " + ec.message());
+      const format::Scene& expected = scope[i]->task.final_scene ? *scope[i]->task.final_scene : scope[i]->task.scene;
+      SKL_TRY_STATUS(sim::write_picture(expected, sim::home_joints(), sim::View::perspective, dir + "expected.png"));
+      SKL_TRY_STATUS(sim::write_picture(bad->final_scene, sim::home_joints(), sim::View::perspective, dir + "actual.png"));
+      tr.pictures = {dir + "expected.png", dir + "actual.png"};
+    }
+  }
+  std::stable_sort(run.results.begin(), run.results.end(), [](const TaskResult& a, const TaskResult& b) {
+    return a.skill != b.skill ? a.skill < b.skill : a.task_id < b.task_id;
+  });
+  run.wall_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  return run;
+}
+
+Status record_results(Repo& repo, const TestRun& run) {
+  RepoImpl& r = repo.impl();
+  Json tasks = Json::object();
+  for (const auto& t : run.results) tasks[t.task_id] = {{"skill", t.skill}, {"result", to_string(t.outcome)}, {"reason", t.reason},
+                                                        {"passed", t.passed}, {"trials", t.trials}};
+  Json note = {{"format_version", 1},
+               {"commit", run.commit},
+               {"oracle", k_oracle_version},
+               {"simulator", sim::k_simulator_version},
+               {"tasks", tasks},
+               {"summary", to_json(run).at("summary")}};
+  const std::string text = format::canonical(note);
+  git_oid target = *git::parse_oid(run.commit);
+  return r.write_op("test-record", "test --record " + run.commit.substr(0, 10), [&](Writer& w) -> Status {
+    auto parent_oid = r.ref_target(k_notes_ref);
+    git::Commit parent;
+    if (parent_oid) parent = git::lookup_commit(r.raw(), *parent_oid);
+    git::Signature sig = r.signature();
+    git_oid notes_commit, notes_blob;
+    int rc = git_note_commit_create(&notes_commit, &notes_blob, r.raw(), parent.get(), sig.get(), sig.get(), &target,
+                                    text.c_str(), 1);
+    if (rc < 0) return git::error_from(rc, ErrorKind::failed, "cannot write the test note");
+    return w.set_ref(k_notes_ref, notes_commit, parent_oid, "skl test --record");
+  });
+}
+
+Result<std::optional<Json>> recorded_results(Repo& repo, const std::string& rev) {
+  RepoImpl& r = repo.impl();
+  SKL_TRY(std::string hex, resolve_commit(repo, rev));
+  git_oid target = *git::parse_oid(hex);
+  git_note* note = nullptr;
+  int rc = git_note_read(&note, r.raw(), k_notes_ref, &target);
+  if (rc == GIT_ENOTFOUND) return std::optional<Json>{};
+  if (rc < 0) return git::error_from(rc, ErrorKind::failed, "cannot read the test note");
+  std::string text = git_note_message(note);
+  git_note_free(note);
+  SKL_TRY(Json j, format::parse_json(text, "the test note of " + hex.substr(0, 10)));
+  return std::optional<Json>{std::move(j)};
+}
+
+}  // namespace skl::engine

@@ -1,0 +1,93 @@
+// skl test (SPEC §9): which tasks a change puts at risk, re-running them in the simulator through
+// the sandboxed runtime, judging each final scene with the oracle (engine/oracle.h), trials on
+// seeded perturbations, parallel rollouts and a result cache keyed by everything that can change
+// an outcome. Also the machinery of bisect and diff --behaviour: run tasks with the skills of any
+// revision, or with one skill's source replaced. Plain data in, plain data out; cli/ prints.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "engine/oracle.h"
+#include "engine/repo.h"
+#include "repo_format/json_io.h"
+#include "repo_format/records.h"
+
+namespace skl::engine {
+
+enum class Outcome { pass, fail, flaky, error, skip };
+std::string_view to_string(Outcome o);  // PASS FAIL FLAKY ERROR SKIP
+
+struct TestOptions {
+  std::vector<std::string> skills;  // scope: these skills' tasks and their callers' (empty: all)
+  std::string changed_since;        // scope: what changed since this revision (with `skills`: union)
+  std::string task;                 // scope: one task (id or prefix)
+  std::string rev;                  // skills and tasks as of this revision (empty: HEAD)
+  std::map<std::string, std::string> skill_sources;  // name → source replacing the revision's
+  std::string tasks_rev;            // tasks from another revision than the skills (bisect); empty: rev
+  int trials = 1;
+  double jitter_mm = 0, jitter_deg = 0;
+  int jobs = 0;                     // parallel rollouts; 0: the number of cores
+  bool use_cache = true;
+  int shard_index = 1, shard_count = 1;  // run only the tasks of shard I of N (1-based)
+  double time_limit_sec = 120;      // per rollout
+  std::string artifacts_dir;        // pictures of failing tasks go to DIR/<task-id>/ (empty: none)
+  // Called after each task finishes (from the calling thread): done, total, cached so far.
+  std::function<void(int done, int total, int cached, const std::string& last)> progress;
+};
+
+struct TrialResult {
+  Outcome outcome = Outcome::fail;
+  std::uint64_t seed = 0;
+  std::string reason;               // one line, empty for a pass
+  Verdict verdict;                  // per-object diagnostics, checks, collateral
+  std::optional<format::Json> error;  // the code's error (kind, type, message, file, line) for ERROR
+  format::Scene initial_scene, final_scene;
+  double wall_ms = 0;               // the rollout's wall-clock time in its process
+};
+
+struct TaskResult {
+  std::string task_id, skill, skill_id, instruction;
+  Outcome outcome = Outcome::fail;
+  int passed = 0, trials = 0;       // trials that passed, of how many
+  std::string reason;               // the first failing trial's reason
+  std::vector<TrialResult> trial_results;
+  bool cached = false;
+  std::string cache_key;
+  double rollout_ms = 0;            // sum of the trials' rollout times (when run, or when cached: then)
+  std::vector<std::string> pictures;  // expected.png, actual.png of a failing task
+};
+
+struct TestRun {
+  std::string commit;               // the revision the skills came from
+  std::vector<TaskResult> results;  // sorted by skill, then task id
+  int rollouts = 0;                 // rollouts executed by this run (0 when everything was cached)
+  int cached = 0;                   // tasks answered from the cache
+  int jobs = 1;
+  double wall_ms = 0;
+  std::vector<std::string> scope_skills;  // the skills whose tasks are in scope, sorted
+  int passed() const, failed() const, flaky() const, skipped() const, errors() const;
+};
+
+Result<TestRun> run_tests(Repo& repo, const TestOptions& opts);
+
+format::Json to_json(const TaskResult& r);
+format::Json to_json(const TestRun& run);
+Result<TaskResult> task_result_from_json(const format::Json& j);
+
+// Stores a run's results as a git note on its commit (refs/notes/skl-tests), one operation
+// (undoable). The note is canonical JSON: per task result and reason, and the counts.
+Status record_results(Repo& repo, const TestRun& run);
+// The recorded results of a commit, if any.
+Result<std::optional<format::Json>> recorded_results(Repo& repo, const std::string& rev);
+
+// The skills that call `names`, transitively, plus `names` themselves, from the calls each skill
+// source makes (a skill → the skills it calls).
+std::vector<std::string> with_callers(const std::map<std::string, std::vector<std::string>>& calls,
+                                      const std::vector<std::string>& names);
+
+}  // namespace skl::engine
