@@ -1,7 +1,12 @@
-// skl diff SKILL@A [SKILL@B]: unified diff of two versions of a skill's source.
+// skl diff SKILL@A [SKILL@B]: unified diff of two versions of a skill's source, or with
+// --behaviour how the tasks fare under each.
+#include <cmath>
+#include <map>
+
 #include "cli/commands.h"
 #include "cli/common.h"
 #include "engine/history.h"
+#include "engine/testing.h"
 #include "repo_format/json_io.h"
 
 namespace skl::cli {
@@ -9,11 +14,79 @@ namespace {
 
 struct DiffOptions {
   std::string a, b;
-  bool stat = false, json = false;
+  bool stat = false, json = false, behaviour = false, only_changed = false;
+  int jobs = 0;
 };
 
 std::string label(const engine::SkillVersion& v) {
   return v.name + "@" + (v.version ? std::to_string(v.version) : short_oid(v.commit, 7));
+}
+
+double worst_error_mm(const engine::TaskResult& r) {
+  double worst = 0;
+  for (const auto& t : r.trial_results)
+    for (const auto& o : t.verdict.objects) worst = std::max(worst, o.xy_error_mm);
+  return worst;
+}
+
+// skl diff --behaviour SKILL@A SKILL@B: the tasks in scope (SKILL's and its callers') run with
+// SKILL at A and at B, everything else as on the branch.
+int run_behaviour(engine::Repo& repo, const engine::SkillDiff& d, const DiffOptions& o) {
+  auto run_with = [&](const engine::SkillVersion& v) {
+    engine::TestOptions t;
+    t.skills = {d.to.name};
+    t.skill_sources = {{d.to.name, v.source}};
+    t.jobs = o.jobs;
+    return engine::run_tests(repo, t);
+  };
+  if (!o.json) note("running the tasks with " + label(d.from) + "…");
+  auto a = run_with(d.from);
+  if (!a) return report(a.error());
+  if (!o.json) note("running the tasks with " + label(d.to) + "…");
+  auto b = run_with(d.to);
+  if (!b) return report(b.error());
+  std::map<std::string, const engine::TaskResult*> at_b;
+  for (const auto& r : b->results) at_b[r.task_id] = &r;
+  struct Row {
+    const engine::TaskResult *a, *b;
+  };
+  std::vector<Row> rows;
+  for (const auto& r : a->results) {
+    const engine::TaskResult* rb = at_b.count(r.task_id) ? at_b[r.task_id] : nullptr;
+    if (!rb) continue;
+    bool changed = r.outcome != rb->outcome || std::abs(worst_error_mm(r) - worst_error_mm(*rb)) >= 1.0;
+    if (o.only_changed && !changed) continue;
+    rows.push_back({&r, rb});
+  }
+  if (o.json) {
+    format::Json tasks = format::Json::array();
+    for (const auto& row : rows)
+      tasks.push_back({{"task", row.a->task_id}, {"skill", row.a->skill}, {"instruction", row.a->instruction},
+                       {"a", {{"result", std::string(engine::to_string(row.a->outcome))}, {"reason", row.a->reason},
+                              {"max_error_mm", worst_error_mm(*row.a)}}},
+                       {"b", {{"result", std::string(engine::to_string(row.b->outcome))}, {"reason", row.b->reason},
+                              {"max_error_mm", worst_error_mm(*row.b)}}}});
+    out(format::canonical({{"from", {{"name", d.from.name}, {"commit", d.from.commit}, {"version", d.from.version}}},
+                           {"to", {{"name", d.to.name}, {"commit", d.to.commit}, {"version", d.to.version}}},
+                           {"tasks", tasks}}));
+    return 0;
+  }
+  std::string la = label(d.from), lb = label(d.to);
+  char buf[512];
+  std::string text;
+  std::snprintf(buf, sizeof buf, "%-20s %-16s %-7s %-7s %10s %10s  %s\n", "task", "skill", la.substr(0, 7).c_str(),
+                lb.substr(0, 7).c_str(), "err A mm", "err B mm", "instruction");
+  text += buf;
+  for (const auto& row : rows) {
+    std::snprintf(buf, sizeof buf, "%-20s %-16s %-7s %-7s %10.1f %10.1f  %s\n", row.a->task_id.c_str(), row.a->skill.c_str(),
+                  std::string(engine::to_string(row.a->outcome)).c_str(), std::string(engine::to_string(row.b->outcome)).c_str(),
+                  worst_error_mm(*row.a), worst_error_mm(*row.b), row.a->instruction.substr(0, row.a->instruction.find('\n')).c_str());
+    text += buf;
+  }
+  note("A = " + la + ", B = " + lb + "; errors are the largest object x-y error against the recorded final scene");
+  if (rows.empty()) note(o.only_changed ? "no task behaves differently" : "no tasks in scope");
+  out(text);
+  return 0;
 }
 
 int run_diff(const DiffOptions& o) {
@@ -33,6 +106,8 @@ int run_diff(const DiffOptions& o) {
   auto d = engine::diff_skill(*repo, *a, b_ref, previous);
   if (!d) return report(d.error());
   print_warnings(*repo);
+  if (o.behaviour) return run_behaviour(*repo, *d, o);
+  if (o.only_changed) return report(Error::invalid("--only-changed needs --behaviour"));
   if (o.json) {
     format::Json hunks = format::Json::array();
     for (const auto& h : d->hunks) {
@@ -87,7 +162,14 @@ void setup_diff(CLI::App& app) {
   cmd->add_option("SKILL@A", o->a, "From (SKILL alone: the previous version; SKILL@A alone: A against the current)")->required();
   cmd->add_option("SKILL@B", o->b, "To (default: the current version on the branch)");
   cmd->add_flag("--stat", o->stat, "Only the number of changed lines");
-  cmd->add_flag("--json", o->json, "Print the diff as JSON (hunks and lines)");
+  cmd->add_flag("--json", o->json, "Print the diff as JSON (hunks and lines; with --behaviour, the table)");
+  auto* beh = cmd->add_flag("--behaviour,--behavior", o->behaviour,
+                            "Run the tasks of SKILL and of its callers with each version and compare the results");
+  cmd->add_flag("--only-changed", o->only_changed, "With --behaviour, only the tasks whose result or error changed");
+  cmd->add_option("-j,--jobs", o->jobs, "With --behaviour, rollouts at once (default: the number of cores)")
+      ->type_name("N")
+      ->check(CLI::Range(1, 256));
+  beh->excludes(cmd->get_option("--stat"));
 }
 
 }  // namespace skl::cli

@@ -14,6 +14,7 @@
 #include "engine/repo_impl.h"
 #include "engine/tasks.h"
 #include "repo_format/sha256.h"
+#include "repo_format/message.h"
 #include "runtime/runtime.h"
 #include "sim/pictures.h"
 #include "sim/world.h"
@@ -496,6 +497,91 @@ Result<TestRun> run_tests(Repo& repo, const TestOptions& o) {
   });
   run.wall_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   return run;
+}
+
+Result<BisectResult> bisect(Repo& repo, const std::string& task, const std::string& good, const std::string& bad,
+                            const std::function<void(const BisectProbe&)>& on_probe) {
+  RepoImpl& r = repo.impl();
+  BisectResult out;
+  SKL_TRY(out.bad, resolve_commit(repo, bad));
+  SKL_TRY(TaskEntry te, find_task(repo, task, out.bad));
+  out.task_id = te.task.id;
+  out.instruction = te.task.instruction;
+  const std::string path = format::task_path(te.task.id);
+
+  // The first-parent line from bad back to good (or to the commit that added the task).
+  std::vector<std::string> line;  // newest first, bad included
+  std::string good_hex;
+  if (!good.empty()) {
+    SKL_TRY(good_hex, resolve_commit(repo, good));
+  }
+  git_oid at = *git::parse_oid(out.bad);
+  for (;;) {
+    git::Commit c = git::lookup_commit(r.raw(), at);
+    std::string hex = git::hex(at);
+    if (hex == good_hex) break;
+    if (good_hex.empty()) {
+      git::Tree t = git::commit_tree(c.get());
+      if (!git::blob_id_at(t.get(), path)) break;  // before the task existed: the one after it is good
+    }
+    line.push_back(hex);
+    if (git_commit_parentcount(c.get()) == 0) {
+      if (!good_hex.empty())
+        return Error::invalid("--good " + good + " is not on the first-parent line of " + (bad.empty() ? "HEAD" : bad),
+                              "give a commit of 'skl log --first-parent', older than the bad one");
+      break;
+    }
+    at = *git_commit_parent_id(c.get(), 0);
+  }
+  if (good_hex.empty()) {
+    if (line.empty()) return Error::invalid("task " + te.task.id + " does not exist at " + out.bad.substr(0, 10));
+    good_hex = line.back();  // the commit that added the task: it passed then, by construction
+    line.pop_back();
+  }
+  out.good = good_hex;
+  std::reverse(line.begin(), line.end());  // oldest first; line.back() is bad
+  out.candidates = static_cast<int>(line.size());
+  if (line.empty()) return Error::invalid("good and bad are the same commit: nothing to bisect");
+
+  auto probe = [&](const std::string& commit) -> Result<bool> {
+    TestOptions o;
+    o.rev = commit;
+    o.tasks_rev = out.bad;
+    o.task = te.task.id;
+    o.jobs = 1;
+    SKL_TRY(TestRun run, run_tests(repo, o));
+    if (run.results.empty()) return Error::invalid("task " + te.task.id + " is not in scope at " + commit.substr(0, 10));
+    const TaskResult& tr = run.results.front();
+    git::Commit c = git::lookup_commit(r.raw(), *git::parse_oid(commit));
+    BisectProbe p{commit, format::parse_message(git_commit_message(c.get())).subject, tr.outcome, tr.reason, tr.cached};
+    out.probes.push_back(p);
+    if (on_probe) on_probe(p);
+    return tr.outcome == Outcome::pass;
+  };
+  SKL_TRY(bool good_passes, probe(out.good));
+  if (!good_passes)
+    return Error::failed("task " + te.task.id + " does not pass at the good commit " + out.good.substr(0, 10) + ": " +
+                             out.probes.back().reason,
+                         "give an older --good REV where it passes");
+  SKL_TRY(bool bad_passes, probe(out.bad));
+  if (bad_passes)
+    return Error::failed("task " + te.task.id + " passes at " + out.bad.substr(0, 10) + ": nothing to bisect",
+                         "give a --bad REV where it fails");
+  // Invariant: line[lo] passes (lo = -1: good), line[hi] fails.
+  long lo = -1, hi = static_cast<long>(line.size()) - 1;
+  while (hi - lo > 1) {
+    long mid = lo + (hi - lo) / 2;
+    SKL_TRY(bool passes, probe(line[static_cast<size_t>(mid)]));
+    (passes ? lo : hi) = mid;
+  }
+  out.first_bad = line[static_cast<size_t>(hi)];
+  git::Commit c = git::lookup_commit(r.raw(), *git::parse_oid(out.first_bad));
+  format::CommitMessage m = format::parse_message(git_commit_message(c.get()));
+  out.subject = m.subject;
+  out.body = m.body;
+  for (const auto& [k, v] : m.trailers)
+    if (k == format::k_trailer_event) out.event = v;
+  return out;
 }
 
 Status record_results(Repo& repo, const TestRun& run) {

@@ -85,6 +85,25 @@ Status record_results(Repo& repo, const TestRun& run);
 // The recorded results of a commit, if any.
 Result<std::optional<format::Json>> recorded_results(Repo& repo, const std::string& rev);
 
+// skl bisect: the first commit on the current branch's first-parent line between `good` and `bad`
+// at which `task` stops passing, re-running the task (as recorded at `bad`) with the skills of each
+// probed commit. `good` empty: the commit that added the task; `bad` empty: HEAD.
+struct BisectProbe {
+  std::string commit, subject;
+  Outcome outcome = Outcome::fail;
+  std::string reason;
+  bool cached = false;
+};
+struct BisectResult {
+  std::string task_id, instruction;
+  std::string good, bad;            // the ends, resolved
+  int candidates = 0;               // commits after good up to bad
+  std::string first_bad, subject, event, body;  // the answer
+  std::vector<BisectProbe> probes;  // in the order they ran (good and bad first)
+};
+Result<BisectResult> bisect(Repo& repo, const std::string& task, const std::string& good, const std::string& bad,
+                            const std::function<void(const BisectProbe&)>& on_probe = {});
+
 // The skills that call `names`, transitively, plus `names` themselves, from the calls each skill
 // source makes (a skill → the skills it calls).
 std::vector<std::string> with_callers(const std::map<std::string, std::vector<std::string>>& calls,
