@@ -262,6 +262,7 @@ Json to_json(const TestRun& run) {
           {"cached", run.cached},
           {"jobs", run.jobs},
           {"wall_ms", run.wall_ms},
+          {"runtime_start_ms", run.runtime_start_ms},
           {"scope_skills", run.scope_skills}};
 }
 
@@ -385,7 +386,9 @@ Result<TestRun> run_tests(Repo& repo, const TestOptions& o) {
 
   // ---- the rollouts ----
   if (!todo.empty()) {
+    const auto rt0 = std::chrono::steady_clock::now();
     SKL_TRY(runtime::Runtime rt, runtime::Runtime::start());
+    run.runtime_start_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - rt0).count();
     struct Job {
       size_t task, trial;
     };

@@ -69,6 +69,7 @@ struct TestRun {
   int cached = 0;                   // tasks answered from the cache
   int jobs = 1;
   double wall_ms = 0;
+  double runtime_start_ms = 0;      // starting skl-runtime (interpreter, numpy, scipy), once per run
   std::vector<std::string> scope_skills;  // the skills whose tasks are in scope, sorted
   int passed() const, failed() const, flaky() const, skipped() const, errors() const;
 };
