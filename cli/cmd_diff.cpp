@@ -74,9 +74,9 @@ int run_behaviour(engine::Repo& repo, const engine::SkillDiff& d, const DiffOpti
   std::string la = label(d.from), lb = label(d.to);
   char buf[512];
   std::string text;
-  std::snprintf(buf, sizeof buf, "%-20s %-16s %-7s %-7s %10s %10s  %s\n", "task", "skill", la.substr(0, 7).c_str(),
-                lb.substr(0, 7).c_str(), "err A mm", "err B mm", "instruction");
-  text += buf;
+  std::snprintf(buf, sizeof buf, "%-20s %-16s %-7s %-7s %10s %10s  %s\n", "task", "skill", "A", "B", "err A mm", "err B mm",
+                "instruction");
+  if (!rows.empty()) text += buf;
   for (const auto& row : rows) {
     std::snprintf(buf, sizeof buf, "%-20s %-16s %-7s %-7s %10.1f %10.1f  %s\n", row.a->task_id.c_str(), row.a->skill.c_str(),
                   std::string(engine::to_string(row.a->outcome)).c_str(), std::string(engine::to_string(row.b->outcome)).c_str(),

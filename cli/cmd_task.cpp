@@ -131,7 +131,7 @@ int run_task_list(const TaskOptions& o) {
   std::string text;
   for (const auto& t : *tasks)
     text += t.task.id + "  " + (t.skill_name.empty() ? "(no skill)" : t.skill_name) + "  " + first_line(t.task.instruction) +
-            (t.task.checks.empty() ? "" : "  [" + std::to_string(t.task.checks.size()) + " checks]") + "\n";
+            (t.task.checks.empty() ? "" : "  [" + std::to_string(t.task.checks.size()) + (t.task.checks.size() == 1 ? " check]" : " checks]")) + "\n";
   if (tasks->empty()) note(o.skill.empty() ? "no tasks yet; add one with 'skl task add'" : "no tasks for " + o.skill);
   out(text);
   return 0;

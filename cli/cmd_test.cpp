@@ -295,7 +295,7 @@ void setup_test(CLI::App& app) {
       "A task passes when its checks hold on the final scene, or, without checks, when every object\n"
       "ends within the tolerances of skl.json (1 cm x-y, 5 mm z, 5 degrees yaw) of where it ended\n"
       "when the task was accepted. Results are cached by a hash of everything that can change them.\n"
-      "Exit status: 0 all passed, 1 some failed, 2 bad usage.\n"
+      "Exit status: 0 all passed, 1 some failed, 2 bad usage, 3 environment (no runtime).\n"
       "Examples:\n"
       "  skl test\n"
       "  skl test move_block --trials 5 --jitter 5,10\n"

@@ -531,7 +531,7 @@ Result<BisectResult> bisect(Repo& repo, const std::string& task, const std::stri
     if (git_commit_parentcount(c.get()) == 0) {
       if (!good_hex.empty())
         return Error::invalid("--good " + good + " is not on the first-parent line of " + (bad.empty() ? "HEAD" : bad),
-                              "give a commit of 'skl log --first-parent', older than the bad one");
+                              "give a commit that 'git log --first-parent --oneline' lists, older than the bad one");
       break;
     }
     at = *git_commit_parent_id(c.get(), 0);
