@@ -4,6 +4,7 @@
 
 #include "cli/commands.h"
 #include "cli/common.h"
+#include "cli/teaching.h"
 #include "engine/merge.h"
 #include "engine/skills.h"
 
@@ -11,11 +12,13 @@ namespace skl::cli {
 namespace {
 
 struct EditOptions {
-  std::string name, file, message;
+  std::string name, file, message, task_file;
   bool json = false;
 };
 
 int run_edit(const EditOptions& o) {
+  if (o.name.empty()) return run_session_edit(o.file, o.task_file, o.message, o.json);
+  if (!o.task_file.empty()) return report(Error::invalid("--task-file is for a teaching session's attempt ('skl edit' without NAME)"));
   auto repo = open_repo();
   if (!repo) return report(repo.error());
   if (auto st = format::check_skill_name(o.name); !st) return report(st.error());
@@ -75,7 +78,8 @@ int run_edit(const EditOptions& o) {
 void setup_edit(CLI::App& app) {
   auto o = std::make_shared<EditOptions>();
   auto* cmd = add_command(app, "edit", "Write a new revision of a skill by hand", o, run_edit);
-  cmd->add_option("NAME", o->name, "Skill to edit")->required();
+  cmd->add_option("NAME", o->name, "Skill to edit (none: the open teaching session's current attempt)");
+  cmd->add_option("--task-file", o->task_file, "With no NAME: the attempt's task code from FILE")->type_name("FILE");
   cmd->add_option("--file", o->file, "Take the new source from FILE ('-' = stdin) instead of $EDITOR")->type_name("FILE");
   cmd->add_option("-m,--message", o->message, "What changed and why (the commit body)")->type_name("TEXT");
   cmd->add_flag("--json", o->json, "Print the new commit as JSON");

@@ -1,6 +1,7 @@
 // skl status: branch, skills, merge in progress, local changes.
 #include "cli/commands.h"
 #include "cli/common.h"
+#include "cli/teaching.h"
 #include "engine/status.h"
 #include "repo_format/json_io.h"
 
@@ -67,6 +68,7 @@ int run_status(const StatusOptions& o) {
     text += "  (record a skill with 'skl edit NAME --file skills/NAME.py')\n";
   }
   for (const auto& p : s.problems) text += "\nproblem: " + p + "\n";
+  text += session_status_text(*repo);
   out(text);
   return 0;
 }

@@ -1,10 +1,10 @@
 add_library(skl_engine STATIC
   git.cpp lock.cpp repo.cpp oplog.cpp workdir.cpp index.cpp skills.cpp merge.cpp status.cpp history.cpp fsck.cpp
-  remote.cpp retrieval.cpp llm.cpp tasks.cpp testing.cpp oracle.cpp)
+  remote.cpp retrieval.cpp llm.cpp tasks.cpp testing.cpp oracle.cpp teach.cpp)
 target_include_directories(skl_engine PUBLIC ${PROJECT_SOURCE_DIR})
 # The LLM client: libcurl for HTTP.
 pkg_check_modules(CURL REQUIRED IMPORTED_TARGET libcurl)
-target_link_libraries(skl_engine PUBLIC skl_repo_format skl_runtime skl_sim PRIVATE PkgConfig::LIBGIT2 PkgConfig::SQLITE3
+target_link_libraries(skl_engine PUBLIC skl_repo_format skl_runtime skl_sim skl_prompts PRIVATE PkgConfig::LIBGIT2 PkgConfig::SQLITE3
                       PkgConfig::CURL)
 # Retrieval (retrieval.cpp): cosine top-K over the embedding matrix.
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)

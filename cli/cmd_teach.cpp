@@ -1,0 +1,379 @@
+// skl teach SKILL --task TEXT --scene SCENE and the turns of a session: correct, retry, hint,
+// rerun, back, pick, accept, abandon (SPEC §8). In a terminal teach runs an interactive loop;
+// every choice is also a subcommand acting on the current session.
+#include <unistd.h>
+
+#include <csignal>
+#include <cstdio>
+#include <iostream>
+
+#include "cli/commands.h"
+#include "cli/common.h"
+#include "cli/rollout.h"
+#include "cli/settings.h"
+#include "cli/teaching.h"
+#include "engine/teach.h"
+#include "repo_format/json_io.h"
+#include "runtime/runtime.h"
+
+namespace skl::cli {
+namespace {
+
+struct TeachOptions {
+  std::string skill, task, scene, text, file, task_file;
+  int candidates = 1, turn = 0, bug_fix = 1;
+  std::uint64_t seed = 0;
+  bool json = false, no_input = false, force = false;
+};
+
+void on_sigint(int) { engine::llm_interrupt_flag().store(true); }
+
+// Everything a turn needs, started once per command: the LLM client (when configured), the
+// runtime, where pictures go.
+struct Context {
+  std::optional<engine::LlmClient> llm;
+  std::optional<runtime::Runtime> rt;
+  engine::TeachContext ctx;
+};
+
+Result<std::unique_ptr<Context>> make_context(engine::Repo& repo, const TeachOptions& o, bool need_llm) {
+  auto c = std::make_unique<Context>();
+  if (need_llm) {
+    SKL_TRY(engine::LlmConfig config, llm_config());
+    SKL_TRY(engine::LlmClient client, engine::LlmClient::create(config));
+    c->llm.emplace(std::move(client));
+    c->ctx.llm = &*c->llm;
+  }
+  SKL_TRY(runtime::Runtime rt, runtime::Runtime::start());
+  c->rt.emplace(std::move(rt));
+  c->ctx.runtime = &*c->rt;
+  c->ctx.candidates = o.candidates;
+  c->ctx.bug_fix_attempts = o.bug_fix;
+  c->ctx.pictures_dir = repo.workdir() + ".skl/sessions";
+  c->ctx.progress = [json = o.json](const std::string& s) {
+    if (!json) note(s);
+  };
+  return c;
+}
+
+std::string indent(const std::string& text, const std::string& pad) {
+  std::string out;
+  for (size_t start = 0; start < text.size();) {
+    size_t nl = text.find('\n', start);
+    out += pad + text.substr(start, nl == std::string::npos ? std::string::npos : nl - start) + "\n";
+    if (nl == std::string::npos) break;
+    start = nl + 1;
+  }
+  return out;
+}
+
+std::string shown(const engine::Repo& repo, const std::string& p) {
+  std::string w = repo.workdir();
+  return p.starts_with(w) ? p.substr(w.size()) : p;
+}
+
+std::string turn_text(engine::Repo& repo, const engine::Session& s) {
+  const engine::Turn& t = s.turns.back();
+  std::string x = "session " + s.id + ", turn " + std::to_string(t.number) + " (" + t.event + ")" +
+                  (t.commit.empty() ? "" : " at " + short_oid(t.commit, 7)) + "\n";
+  x += "skill: " + s.skill + "\ntask: " + s.instruction + "\n";
+  if (!t.text.empty() && t.event != "generate") x += "you said: " + t.text + "\n";
+  for (size_t i = 0; i < t.candidates.size(); ++i) {
+    const engine::Candidate& c = t.candidates[i];
+    if (t.candidates.size() > 1)
+      x += "\ncandidate " + std::to_string(i + 1) + (static_cast<int>(i) == t.chosen ? " (chosen)" : "") + ":\n";
+    else
+      x += "\nwhat the robot did:\n";
+    if (!c.bug_fix.empty()) x += "  (" + c.bug_fix + ")\n";
+    if (c.rollout.account.empty()) x += "  nothing moved\n";
+    for (const auto& a : c.rollout.account) x += "  " + a + "\n";
+    for (const auto& m : c.rollout.messages) x += "  robot says: " + m + "\n";
+    for (const auto& w : c.rollout.warnings) x += "  warning: " + w + "\n";
+    if (!c.rollout.ok) x += indent("error: " + c.rollout.error, "  ");
+    if (c.rollout.pictures.size() == 3)
+      x += "  pictures: " + shown(repo, c.rollout.pictures[0]) + ", " + shown(repo, c.rollout.pictures[1]) + ", " +
+           shown(repo, c.rollout.pictures[2]) + "\n";
+  }
+  // The code diff against the attempt this one continued from.
+  const engine::Candidate& cur = t.current();
+  std::string now = cur.skill_source + "\n# task\n" + cur.task_code;
+  if (t.continues > 0) {
+    const engine::Candidate& prev = s.turns[static_cast<size_t>(t.continues - 1)].current();
+    std::string d = engine::text_diff(prev.skill_source + "\n# task\n" + prev.task_code, now, "attempt.py");
+    x += d.empty() ? "\ncode: the same as turn " + std::to_string(t.continues) + "\n"
+                   : "\ncode, against turn " + std::to_string(t.continues) + ":\n" + indent(d, "  ");
+  } else {
+    x += "\ncode:\n" + indent(now, "  ");
+  }
+  if (t.prior.empty()) x += "\nearlier tasks: none yet\n";
+  else {
+    int pass = 0;
+    for (const auto& p : t.prior) pass += p.result == "PASS";
+    x += "\nearlier tasks with this version: " + std::to_string(pass) + " of " + std::to_string(t.prior.size()) + " pass\n";
+    for (const auto& p : t.prior)
+      x += "  " + p.result + "  " + p.skill + "  " + p.task + "  " + p.instruction + (p.result == "PASS" ? "" : "\n        " + p.reason) + "\n";
+  }
+  return x;
+}
+
+format::Json session_json(const engine::Session& s) {
+  format::Json turns = format::Json::array();
+  for (const auto& t : s.turns) {
+    format::Json cands = format::Json::array();
+    for (const auto& c : t.candidates)
+      cands.push_back({{"skill_source", c.skill_source}, {"task_code", c.task_code}, {"ok", c.rollout.ok}, {"error", c.rollout.error},
+                       {"account", c.rollout.account}, {"pictures", c.rollout.pictures}, {"bug_fix", c.bug_fix}});
+    format::Json prior = format::Json::array();
+    for (const auto& p : t.prior) prior.push_back({{"task", p.task}, {"skill", p.skill}, {"result", p.result}, {"reason", p.reason}});
+    turns.push_back({{"turn", t.number}, {"event", t.event}, {"text", t.text}, {"continues", t.continues}, {"chosen", t.chosen + 1},
+                     {"commit", t.commit}, {"candidates", cands}, {"prior", prior}});
+  }
+  return {{"session", s.id}, {"skill", s.skill}, {"instruction", s.instruction}, {"status", s.status},
+          {"branch", s.branch}, {"ref", s.ref()}, {"turns", turns}};
+}
+
+int show_session(engine::Repo& repo, const engine::Session& s, bool json) {
+  if (json) out(format::canonical(session_json(s)));
+  else out(turn_text(repo, s));
+  return 0;
+}
+
+int interactive(engine::Repo& repo, Context& c, engine::Session s);
+
+template <typename F>
+int turn_command(const TeachOptions& o, bool need_llm, F f) {
+  auto repo = open_repo();
+  if (!repo) return report(repo.error());
+  auto c = make_context(*repo, o, need_llm);
+  if (!c) return report(c.error());
+  std::signal(SIGINT, on_sigint);
+  auto s = f(*repo, (*c)->ctx);
+  std::signal(SIGINT, SIG_DFL);
+  if (!s) {
+    Error e = s.error();
+    if (e.hint.empty()) e.hint = "the session is unchanged; 'skl status' shows it";
+    return report(e);
+  }
+  print_warnings(*repo);
+  return show_session(*repo, *s, o.json);
+}
+
+int run_teach(const TeachOptions& o) {
+  auto repo = open_repo();
+  if (!repo) return report(repo.error());
+  auto scene = load_scene(o.scene, &*repo, o.seed);
+  if (!scene) return report(scene.error());
+  auto c = make_context(*repo, o, true);
+  if (!c) return report(c.error());
+  std::signal(SIGINT, on_sigint);
+  auto s = engine::start_session(*repo, (*c)->ctx, o.skill, o.task, *scene, o.seed);
+  std::signal(SIGINT, SIG_DFL);
+  if (!s) return report(s.error());
+  print_warnings(*repo);
+  if (!o.no_input && !o.json && ::isatty(0) && ::isatty(1)) return interactive(*repo, **c, std::move(*s));
+  show_session(*repo, *s, o.json);
+  if (!o.json) note("session " + s->id + " is open: 'skl accept', 'skl correct TEXT', 'skl retry', 'skl back N', 'skl abandon'");
+  return 0;
+}
+
+int interactive(engine::Repo& repo, Context& c, engine::Session s) {
+  for (;;) {
+    out(turn_text(repo, s));
+    std::fprintf(stderr, "[a]ccept  [c]orrect  [r]etry  [h]int  [b]ack N  [p]ick K  [R]erun  [x] abandon  [q]uit (keep the session) > ");
+    std::fflush(stderr);
+    std::string line;
+    if (!std::getline(std::cin, line) || line == "q") {
+      note("session " + s.id + " stays open; continue with 'skl correct', 'skl accept' …");
+      return 0;
+    }
+    auto arg = [&](size_t n) {
+      std::string a = line.size() > n ? line.substr(n) : "";
+      a.erase(0, a.find_first_not_of(' '));
+      return a;
+    };
+    auto ask = [&](const char* what) {
+      std::string a = arg(1);
+      if (a.empty()) {
+        std::fprintf(stderr, "%s: ", what);
+        std::getline(std::cin, a);
+      }
+      return a;
+    };
+    Result<engine::Session> next = Error::invalid("unknown choice '" + line + "'");
+    if (line.empty()) continue;
+    switch (line[0]) {
+      case 'a': {
+        auto a = engine::accept(repo, c.ctx, false);
+        if (!a) {
+          report(a.error());
+          continue;
+        }
+        if (!a->failing.empty()) {
+          warn("accept refused: " + std::to_string(a->failing.size()) + " earlier task(s) fail with this version");
+          for (const auto& f : a->failing) std::fprintf(stderr, "  %s  %s  %s\n", f.result.c_str(), f.task.c_str(), f.reason.c_str());
+          continue;
+        }
+        out("[" + short_oid(a->commit.commit, 7) + "] " + a->commit.subject + "\n");
+        return 0;
+      }
+      case 'c': next = engine::correct(repo, c.ctx, ask("correction")); break;
+      case 'r': next = engine::retry(repo, c.ctx); break;
+      case 'h': next = engine::hint(repo, c.ctx, ask("hint")); break;
+      case 'R': next = engine::rerun(repo, c.ctx); break;
+      case 'b': next = engine::back(repo, c.ctx, std::atoi(ask("turn").c_str())); break;
+      case 'p': next = engine::pick(repo, c.ctx, std::atoi(ask("candidate").c_str())); break;
+      case 'x': {
+        auto a = engine::abandon(repo, arg(1));
+        if (!a) report(a.error());
+        else out("[" + short_oid(a->commit, 7) + "] " + a->subject + "\n");
+        return a ? 0 : 1;
+      }
+      default: break;
+    }
+    if (!next) report(next.error());
+    else s = std::move(*next);
+  }
+}
+
+int run_accept(const TeachOptions& o) {
+  auto repo = open_repo();
+  if (!repo) return report(repo.error());
+  auto c = make_context(*repo, o, false);
+  if (!c) return report(c.error());
+  auto a = engine::accept(*repo, (*c)->ctx, o.force);
+  if (!a) return report(a.error());
+  print_warnings(*repo);
+  auto failing_json = [&] {
+    format::Json f = format::Json::array();
+    for (const auto& x : a->failing) f.push_back({{"task", x.task}, {"skill", x.skill}, {"instruction", x.instruction}, {"result", x.result}, {"reason", x.reason}});
+    return f;
+  };
+  if (!a->failing.empty() && !a->forced) {
+    if (o.json) out(format::canonical(format::Json{{"accepted", false}, {"failing", failing_json()}}));
+    std::string list;
+    for (const auto& f : a->failing) list += "\n  " + f.result + "  " + f.skill + "  " + f.task + "  " + f.instruction + "\n        " + f.reason;
+    report(Error::failed("accept refused: " + std::to_string(a->failing.size()) + " earlier task" + (a->failing.size() == 1 ? "" : "s") +
+                             " fail with this version:" + list,
+                         "correct the skill ('skl correct TEXT') or accept anyway with 'skl accept --force' (recorded)"));
+    return 1;
+  }
+  if (o.json) {
+    out(format::canonical(format::Json{{"accepted", true}, {"commit", a->commit.commit}, {"subject", a->commit.subject},
+                                       {"task", a->task_id}, {"forced", a->forced}, {"failing", failing_json()}}));
+    return 0;
+  }
+  out("[" + short_oid(a->commit.commit, 7) + "] " + a->commit.subject + "\n");
+  out("task " + a->task_id + " recorded" + (a->forced ? " (forced past " + std::to_string(a->failing.size()) + " failing tasks)" : "") + "\n");
+  return 0;
+}
+
+int run_abandon(const TeachOptions& o) {
+  auto repo = open_repo();
+  if (!repo) return report(repo.error());
+  auto a = engine::abandon(*repo, o.text);
+  if (!a) return report(a.error());
+  if (o.json) out(format::canonical(format::Json{{"commit", a->commit}, {"subject", a->subject}}));
+  else out("[" + short_oid(a->commit, 7) + "] " + a->subject + "\n");
+  note("the session's ref is kept for inspection");
+  return 0;
+}
+
+}  // namespace
+
+int run_session_edit(const std::string& file, const std::string& task_file, const std::string& message, bool json) {
+  auto repo = open_repo();
+  if (!repo) return report(repo.error());
+  auto s = engine::load_session(*repo);
+  if (!s) return report(Error::invalid("skl edit needs a skill name (no teaching session is open)", "give one: 'skl edit NAME'"));
+  if (s->turns.empty()) return report(Error::invalid("the session has no turn to edit"));
+  const engine::Candidate& cur = s->turns.back().current();
+  std::string source = cur.skill_source, task = cur.task_code;
+  if (!file.empty()) {
+    auto t = read_input_file(file);
+    if (!t) return report(t.error());
+    source = *t;
+  } else {
+    auto t = edit_in_editor(cur.skill_source, ".py", repo->git_dir() + "skl/");
+    if (!t) return report(t.error());
+    source = t->text;
+  }
+  if (!task_file.empty()) {
+    auto t = read_input_file(task_file);
+    if (!t) return report(t.error());
+    task = *t;
+  }
+  TeachOptions o;
+  o.json = json;
+  auto c = make_context(*repo, o, false);
+  if (!c) return report(c.error());
+  auto next = engine::edit_turn(*repo, (*c)->ctx, source, task, message);
+  if (!next) return report(next.error());
+  return show_session(*repo, *next, json);
+}
+
+std::string session_status_text(engine::Repo& repo) {
+  auto s = engine::load_session(repo);
+  if (!s || s->turns.empty()) return "";
+  std::string x = "teaching session " + s->id + " (" + s->status + "): " + s->skill + ", \"" + s->instruction + "\"\n";
+  for (const auto& t : s->turns) {
+    const auto& c = t.current();
+    int pass = 0;
+    for (const auto& p : t.prior) pass += p.result == "PASS";
+    x += "  turn " + std::to_string(t.number) + "  " + t.event + (t.continues && t.continues != t.number - 1 ? " (from turn " + std::to_string(t.continues) + ")" : "") +
+         "  " + (c.rollout.ok ? "ran" : "raised") + (t.prior.empty() ? "" : ", prior " + std::to_string(pass) + "/" + std::to_string(t.prior.size())) +
+         (t.candidates.size() > 1 ? ", " + std::to_string(t.candidates.size()) + " candidates" : "") + (t.text.empty() ? "" : "  " + t.text.substr(0, 60)) + "\n";
+  }
+  return x;
+}
+
+void setup_teach(CLI::App& app) {
+  auto o = std::make_shared<TeachOptions>();
+  auto* cmd = add_command(app, "teach", "Teach a skill on a task: the LLM writes it, the simulator shows it, you correct it", o, run_teach);
+  cmd->add_option("SKILL", o->skill, "The skill to teach (propose it first)")->required();
+  cmd->add_option("--task", o->task, "The task, in words")->required()->type_name("TEXT");
+  cmd->add_option("--scene", o->scene, "A scene file, a saved scene's name or a spec such as \"2 red blocks, 1 blue block\"")
+      ->required()
+      ->type_name("SCENE");
+  cmd->add_option("--candidates", o->candidates, "Generate N candidates and roll each out (default: 1)")->type_name("N")->check(CLI::Range(1, 8));
+  cmd->add_option("--seed", o->seed, "Seed of the rollout and of a spec scene's layout (default: 0)")->type_name("N");
+  cmd->add_option("--bug-fix", o->bug_fix, "Automatic bug-fix requests after an exception (default: 1; 0: none)")->type_name("N")->check(CLI::Range(0, 3));
+  cmd->add_flag("--no-input", o->no_input, "Run the first turn, print it and leave the session open (the default without a terminal)");
+  cmd->add_flag("--json", o->json, "Print the session as JSON");
+
+  auto add_turn = [&](const char* name, const char* desc, auto fn, bool text, bool need_llm,
+                      std::shared_ptr<TeachOptions> to = std::make_shared<TeachOptions>()) {
+    auto* c = add_command(app, name, desc, to, [fn, need_llm](const TeachOptions& x) { return turn_command(x, need_llm, [&](engine::Repo& r, engine::TeachContext& ctx) { return fn(r, ctx, x); }); });
+    if (text) c->add_option("TEXT", to->text, "Your words")->required();
+    if (need_llm) c->add_option("--candidates", to->candidates, "Generate N candidates (default: 1)")->type_name("N")->check(CLI::Range(1, 8));
+    c->add_flag("--json", to->json, "Print the session as JSON");
+    return c;
+  };
+  add_turn("correct", "Tell the LLM what to change in the current attempt (a new turn)",
+           [](engine::Repo& r, engine::TeachContext& c, const TeachOptions& x) { return engine::correct(r, c, x.text); }, true, true);
+  add_turn("retry", "Regenerate the current attempt (with --candidates N, several)",
+           [](engine::Repo& r, engine::TeachContext& c, const TeachOptions&) { return engine::retry(r, c); }, false, true);
+  add_turn("hint", "Give the LLM a hint (\"use place_at\", \"like the task where we stacked\")",
+           [](engine::Repo& r, engine::TeachContext& c, const TeachOptions& x) { return engine::hint(r, c, x.text); }, true, true);
+  add_turn("rerun", "Roll the current attempt out again",
+           [](engine::Repo& r, engine::TeachContext& c, const TeachOptions&) { return engine::rerun(r, c); }, false, false);
+  auto bo = std::make_shared<TeachOptions>();
+  add_turn("back", "Continue from an earlier turn (the next prompt is built from it)",
+           [](engine::Repo& r, engine::TeachContext& c, const TeachOptions& x) { return engine::back(r, c, x.turn); }, false, false, bo)
+      ->add_option("TURN", bo->turn, "The turn to continue from ('skl status' lists them)")
+      ->required();
+  auto po = std::make_shared<TeachOptions>();
+  add_turn("pick", "Continue with candidate K of the current turn",
+           [](engine::Repo& r, engine::TeachContext& c, const TeachOptions& x) { return engine::pick(r, c, x.turn); }, false, false, po)
+      ->add_option("K", po->turn, "The candidate (1 = the first)")
+      ->required();
+  auto ao = std::make_shared<TeachOptions>();
+  auto* acc = add_command(app, "accept", "Accept the current attempt: re-run the earlier tasks, record the task, merge the session", ao, run_accept);
+  acc->add_flag("--force", ao->force, "Accept even when earlier tasks fail (recorded in the commit)");
+  acc->add_flag("--json", ao->json, "Print the result as JSON");
+  auto xo = std::make_shared<TeachOptions>();
+  auto* ab = add_command(app, "abandon", "Close the session without changing the branch (its ref is kept)", xo, run_abandon);
+  ab->add_option("TEXT", xo->text, "Why (the commit body)");
+  ab->add_flag("--json", xo->json, "Print the commit as JSON");
+}
+
+}  // namespace skl::cli

@@ -1,0 +1,105 @@
+// Teaching (SPEC §2, §4, §8): a session teaches one skill on one task. Every turn (an attempt:
+// generated, corrected, hinted, retried, edited by hand, rerun, stepped back to, picked among
+// candidates) is a commit on refs/skl/sessions/<id> holding the skill source, the task code, the
+// rendered prompt and the raw LLM answers, the rollout's summary and the user's words. Accept is
+// gated by every earlier task of the skill and of its callers (engine/testing.h) and merges the
+// session into the branch, so `git log` shows every correction.
+#pragma once
+
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "engine/llm.h"
+#include "engine/repo.h"
+#include "engine/skills.h"
+#include "repo_format/json_io.h"
+#include "repo_format/records.h"
+
+namespace skl::runtime {
+class Runtime;
+}
+
+namespace skl::engine {
+
+// What a turn's rollout did, as stored in its turn record.
+struct TurnRollout {
+  bool ok = false;                  // ran to the end without an error
+  std::string error;                // one paragraph: what was raised, where (file, line, text)
+  std::vector<std::string> account; // "moved red block … from … to …", relations made and broken
+  std::vector<std::string> messages, warnings;
+  format::Scene initial_scene, final_scene;
+  std::vector<std::string> pictures;  // start.png, end.png, rollout.gif (when drawn)
+};
+
+struct Candidate {
+  std::string skill_source, task_code;
+  TurnRollout rollout;
+  std::string bug_fix;              // "" or the note of the automatic bug-fix request that produced this code
+};
+
+struct PriorResult {
+  std::string task, instruction, skill, result, reason;
+};
+
+struct Turn {
+  int number = 0;
+  int continues = 0;                // the turn this one continued from (0: none)
+  std::string event;                // generate | correct | hint | edit | rollout | back | pick
+  std::string text;                 // the user's words (correction, hint) or a note
+  std::vector<Candidate> candidates;
+  int chosen = 0;                   // index into candidates
+  std::vector<PriorResult> prior;   // the skill's earlier tasks with the chosen version
+  std::string commit;               // the turn's commit on the session ref
+  format::Json transcript;          // rendered prompt, answers, re-asks, call records
+  const Candidate& current() const { return candidates.at(static_cast<size_t>(chosen)); }
+};
+
+struct Session {
+  std::string id, skill, skill_id, instruction, branch, base_commit;
+  format::Scene scene;
+  std::uint64_t seed = 0;
+  std::string status;               // open | accepted | abandoned
+  std::vector<Turn> turns;          // in order; turns.back() is the current one
+  std::string ref() const { return "refs/skl/sessions/" + id; }
+};
+
+struct TeachContext {
+  LlmClient* llm = nullptr;         // needed by generate, correct, hint, retry
+  runtime::Runtime* runtime = nullptr;
+  int candidates = 1;
+  int bug_fix_attempts = 1;         // automatic bug-fix requests after an exception
+  std::string pictures_dir;         // where turn pictures go (DIR/<session>/turn-N/); empty: none
+  std::function<void(const std::string&)> progress;  // one line at a time, for stderr
+};
+
+// Opens a session for SKILL on the current branch and runs its first turn (generate).
+Result<Session> start_session(Repo& repo, TeachContext& ctx, const std::string& skill, const std::string& instruction,
+                              const format::Scene& scene, std::uint64_t seed);
+// The current session (.git/skl/session), or a named one.
+Result<Session> load_session(Repo& repo, const std::string& id = "");
+// The next turns, on the current session.
+Result<Session> correct(Repo& repo, TeachContext& ctx, const std::string& text);
+Result<Session> hint(Repo& repo, TeachContext& ctx, const std::string& text);
+Result<Session> retry(Repo& repo, TeachContext& ctx);
+Result<Session> edit_turn(Repo& repo, TeachContext& ctx, const std::string& skill_source, const std::string& task_code,
+                          const std::string& note);
+Result<Session> rerun(Repo& repo, TeachContext& ctx);
+Result<Session> back(Repo& repo, TeachContext& ctx, int turn);
+Result<Session> pick(Repo& repo, TeachContext& ctx, int candidate);
+struct AcceptResult {
+  CommitResult commit;
+  std::string task_id;
+  std::vector<PriorResult> failing;  // non-empty: refused (unless forced)
+  bool forced = false;
+};
+Result<AcceptResult> accept(Repo& repo, TeachContext& ctx, bool force);
+Result<CommitResult> abandon(Repo& repo, const std::string& note);
+// Saves the current turn's final scene as scenes/NAME.json on the branch.
+Result<CommitResult> save_scene(Repo& repo, const std::string& name, const format::Scene& scene);
+
+// Unified diff of two texts (the code diff against the previous attempt).
+std::string text_diff(const std::string& a, const std::string& b, const std::string& name);
+
+}  // namespace skl::engine
