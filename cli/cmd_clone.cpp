@@ -25,11 +25,14 @@ int run_clone(const CloneOptions& o) {
   if (!r) return report(r.error());
   for (const auto& w : r->warnings) warn(w.message, w.hint);
   if (o.json) {
-    out(format::canonical({{"dir", r->dir}, {"url", r->url}, {"branch", r->branch}, {"head", r->head},
-                           {"objects", r->objects}}));
+    format::Json j = {{"dir", r->dir}, {"url", r->url}, {"branch", r->branch}, {"head", r->head}, {"objects", r->objects}};
+    if (!r->notes.empty()) j["notes"] = r->notes;
+    out(format::canonical(j));
     return 0;
   }
-  out("Cloned " + r->url + " into " + r->dir + " (branch " + r->branch + " at " + short_oid(r->head, 7) + ")\n");
+  std::string text = "Cloned " + r->url + " into " + r->dir + " (branch " + r->branch + " at " + short_oid(r->head, 7) + ")\n";
+  if (!r->notes.empty()) text += "Test results copied to refs/notes/skl-tests (" + short_oid(r->notes, 7) + ")\n";
+  out(text);
   return 0;
 }
 
@@ -44,7 +47,8 @@ void setup_clone(CLI::App& app) {
   cmd->add_flag("--json", o->json, "Print the result as JSON");
   cmd->footer(
       "The remote is recorded as 'origin' and the checked-out branch tracks it. A repository without skl.json "
-      "at HEAD is refused and no directory is left behind. ssh:// uses keys from ssh-agent or ~/.ssh/id_ed25519 "
+      "at HEAD is refused and no directory is left behind. The remote's test results (refs/notes/skl-tests) "
+      "are copied too. ssh:// uses keys from ssh-agent or ~/.ssh/id_ed25519 "
       "(or id_ecdsa) and checks the host against the plain entries of ~/.ssh/known_hosts.");
 }
 

@@ -31,18 +31,26 @@ int run_fetch(const FetchOptions& o) {
     format::Json updated = format::Json::array();
     for (const auto& u : r->updated)
       updated.push_back({{"ref", u.ref}, {"remote_ref", u.remote_ref}, {"before", u.before}, {"after", u.after}});
-    out(format::canonical({{"remote", r->remote}, {"url", r->url}, {"updated", updated}, {"objects", r->objects}}));
+    format::Json j = {{"remote", r->remote}, {"url", r->url}, {"updated", updated}, {"objects", r->objects}};
+    if (r->notes) j["notes"] = {{"ref", r->notes->ref}, {"before", r->notes->before}, {"after", r->notes->after}};
+    out(format::canonical(j));
     return 0;
   }
-  if (r->updated.empty()) {
+  if (r->updated.empty() && !r->notes) {
     out("Already up to date with '" + r->remote + "'\n");
     return 0;
   }
-  std::string text = "From " + r->url + "\n";
+  std::string text;
+  if (!r->updated.empty()) text = "From " + r->url + "\n";
   for (const auto& u : r->updated) {
-    std::string range = u.before.empty() ? " * [new branch]     " : "   " + short_oid(u.before, 7) + ".." + short_oid(u.after, 7) + "  ";
+    std::string range = !u.before.empty() ? "   " + short_oid(u.before, 7) + ".." + short_oid(u.after, 7) + "  "
+                        : u.remote_ref.rfind("refs/heads/", 0) == 0 ? " * [new branch]     "
+                                                                     : " * [new ref]        ";
     text += range + " " + short_ref(u.remote_ref) + " -> " + short_ref(u.ref) + "\n";
   }
+  if (const auto& n = r->notes)
+    text += n->before.empty() ? "Test results of '" + r->remote + "' copied to " + n->ref + " (" + short_oid(n->after, 7) + ")\n"
+                              : "Fast-forward " + n->ref + " to " + short_oid(n->after, 7) + " (test results of '" + r->remote + "')\n";
   out(text);
   return 0;
 }
@@ -55,7 +63,10 @@ void setup_fetch(CLI::App& app) {
   cmd->add_option("REMOTE", o->remote, "Remote to fetch from (default: the current branch's upstream, else origin)");
   cmd->add_flag("-q,--quiet", o->quiet, "Print no progress");
   cmd->add_flag("--json", o->json, "Print the updated refs as JSON");
-  cmd->footer("Local branches are not changed; 'skl pull' also merges. The update is one operation in 'skl op log'.");
+  cmd->footer(
+      "Local branches are not changed; 'skl pull' also merges. The remote's test results (refs/notes/skl-tests) "
+      "are fetched into refs/notes/remotes/REMOTE/skl-tests, and refs/notes/skl-tests follows when that is a "
+      "fast-forward. The update is one operation in 'skl op log'.");
 }
 
 }  // namespace skl::cli

@@ -41,9 +41,11 @@ int run_pull(const PullOptions& o) {
       updated.push_back({{"ref", u.ref}, {"remote_ref", u.remote_ref}, {"before", u.before}, {"after", u.after}});
     format::Json conflicts = format::Json::array();
     for (const auto& c : m.conflicts) conflicts.push_back({{"name", c.skill}, {"reason", c.reason}});
-    out(format::canonical({{"remote", r->fetch.remote}, {"url", r->fetch.url}, {"fetched", updated},
-                           {"merged_ref", r->merged_ref}, {"outcome", outcome_name(m.outcome)}, {"commit", m.commit},
-                           {"theirs", m.theirs}, {"conflicts", conflicts}, {"changed_skills", m.changed_skills}}));
+    format::Json j = {{"remote", r->fetch.remote}, {"url", r->fetch.url}, {"fetched", updated},
+                      {"merged_ref", r->merged_ref}, {"outcome", outcome_name(m.outcome)}, {"commit", m.commit},
+                      {"theirs", m.theirs}, {"conflicts", conflicts}, {"changed_skills", m.changed_skills}};
+    if (const auto& n = r->fetch.notes) j["notes"] = {{"ref", n->ref}, {"before", n->before}, {"after", n->after}};
+    out(format::canonical(j));
     return m.outcome == O::conflicts ? 1 : 0;
   }
   std::string text;
@@ -51,6 +53,10 @@ int run_pull(const PullOptions& o) {
   for (const auto& u : r->fetch.updated)
     text += "   " + (u.before.empty() ? std::string("(new)  ") : short_oid(u.before, 7)) + ".." + short_oid(u.after, 7) +
             "  " + u.ref.substr(u.ref.rfind("refs/remotes/", 0) == 0 ? 13 : 0) + "\n";
+  if (const auto& n = r->fetch.notes)
+    text += n->before.empty() ? "Test results of '" + r->fetch.remote + "' copied to " + n->ref + " (" + short_oid(n->after, 7) + ")\n"
+                              : "Fast-forward " + n->ref + " to " + short_oid(n->after, 7) + " (test results of '" +
+                                    r->fetch.remote + "')\n";
   switch (m.outcome) {
     case O::up_to_date: out(text + "Already up to date.\n"); return 0;
     case O::fast_forward: text += "Fast-forward to " + short_oid(m.commit, 7) + " (" + theirs + ")\n"; break;
@@ -82,7 +88,8 @@ void setup_pull(CLI::App& app) {
   cmd->add_flag("--json", o->json, "Print the outcome as JSON");
   cmd->footer(
       "A fast-forward when possible, else a merge commit. A skill changed on both sides stops the merge as "
-      "'skl merge' does: nothing changes until 'skl merge --continue' or 'skl merge --abort'. Exit code 1 on conflicts.");
+      "'skl merge' does: nothing changes until 'skl merge --continue' or 'skl merge --abort'. Exit code 1 on conflicts. "
+      "The remote's test results (refs/notes/skl-tests) come along as 'skl fetch' brings them.");
 }
 
 }  // namespace skl::cli

@@ -21,20 +21,30 @@ int run_push(const PushOptions& o) {
   progress.finish();
   if (!r) return report(r.error());
   print_warnings(*repo);
+  bool notes_pushed = r->notes && r->notes->pushed;
   if (o.json) {
-    out(format::canonical({{"remote", r->remote}, {"url", r->url}, {"branch", r->branch}, {"remote_ref", r->remote_ref},
-                           {"before", r->before}, {"after", r->after}, {"up_to_date", r->up_to_date},
-                           {"upstream_set", r->upstream_set}}));
+    format::Json j = {{"remote", r->remote}, {"url", r->url}, {"branch", r->branch}, {"remote_ref", r->remote_ref},
+                      {"before", r->before}, {"after", r->after}, {"up_to_date", r->up_to_date},
+                      {"upstream_set", r->upstream_set}};
+    if (r->notes) j["notes"] = {{"before", r->notes->before}, {"after", r->notes->after}, {"pushed", r->notes->pushed}};
+    out(format::canonical(j));
     return 0;
   }
   std::string text;
-  if (r->up_to_date) {
+  if (r->up_to_date && !notes_pushed) {
     text = "Everything up to date ('" + r->branch + "' on '" + r->remote + "' is at " + short_oid(r->after, 7) + ")\n";
   } else {
     std::string dst = r->remote_ref.substr(11);
     text = "To " + r->url + "\n";
-    text += r->before.empty() ? " * [new branch]      " + r->branch + " -> " + dst + "\n"
-                              : "   " + short_oid(r->before, 7) + ".." + short_oid(r->after, 7) + "  " + r->branch + " -> " + dst + "\n";
+    if (!r->up_to_date)
+      text += r->before.empty() ? " * [new branch]      " + r->branch + " -> " + dst + "\n"
+                                : "   " + short_oid(r->before, 7) + ".." + short_oid(r->after, 7) + "  " + r->branch + " -> " + dst + "\n";
+    if (notes_pushed) {
+      const std::string notes_ref = "refs/notes/skl-tests";
+      text += r->notes->before.empty() ? " * [new reference]   " + notes_ref + " -> " + notes_ref + "\n"
+                                       : "   " + short_oid(r->notes->before, 7) + ".." + short_oid(r->notes->after, 7) + "  " +
+                                             notes_ref + " -> " + notes_ref + "\n";
+    }
   }
   if (r->upstream_set) text += "Branch '" + r->branch + "' now tracks '" + r->remote + "/" + r->remote_ref.substr(11) + "'\n";
   out(text);
@@ -53,7 +63,9 @@ void setup_push(CLI::App& app) {
   cmd->add_flag("--json", o->json, "Print the result as JSON");
   cmd->footer(
       "Only fast-forwards are pushed: when the remote has commits that are not here, run 'skl pull' first. "
-      "A push the server refuses (a hook) is reported as rejected, with exit code 1.");
+      "A push the server refuses (a hook) is reported as rejected, with exit code 1. The test results of "
+      "'skl test --record' (refs/notes/skl-tests) go along when they are a fast-forward of the remote's; "
+      "otherwise the branch is still pushed and a warning says how to combine them.");
 }
 
 }  // namespace skl::cli

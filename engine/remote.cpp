@@ -375,6 +375,16 @@ std::string short_branch(const std::string& ref) {
 
 std::string hex_or_empty(const std::optional<git_oid>& id) { return id ? git::hex(*id) : ""; }
 
+// The test results of `skl test --record` (engine/testing.cpp), and where a fetch keeps a remote's:
+// git's convention for remote notes, outside refs/remotes/ so no branch refspec maps it.
+constexpr const char* k_notes_ref = "refs/notes/skl-tests";
+std::string notes_tracking_ref(const std::string& remote) { return "refs/notes/remotes/" + remote + "/skl-tests"; }
+
+// Is `a` `b` or a descendant of it? False when either commit is missing here.
+bool contains_commit(git_repository* repo, const git_oid& a, const git_oid& b) {
+  return git_oid_equal(&a, &b) || git_graph_descendant_of(repo, &a, &b) == 1;
+}
+
 // Connected to a remote for one transfer; disconnects when it goes out of scope.
 struct Connection {
   git_remote* remote;
@@ -487,6 +497,86 @@ std::string default_clone_dir(const std::string& url) {
   return base;
 }
 
+// ---- downloads (fetch, pull, clone) -----------------------------------------------------------
+
+namespace {
+
+struct Downloaded {
+  std::string url;
+  std::vector<std::pair<std::string, RemoteHead>> mapped;  // local tracking ref → remote head
+  std::optional<git_oid> notes;                            // the remote's refs/notes/skl-tests
+  size_t objects = 0;
+};
+
+// Network part of a fetch, outside the writer lock: objects only, no ref moves. The remote's test
+// results come along when it has them; with branches false only they do (clone, whose git_clone
+// fetched the branches already), and nothing is downloaded when it has none.
+Result<Downloaded> download(git_remote* remote, const std::string& name, const RemoteOptions& options,
+                            bool branches = true) {
+  Downloaded d;
+  d.url = remote_url(remote, false);
+  SKL_TRY_STATUS(check_local_url(d.url, "cannot fetch from '" + name + "' (" + d.url + ")"));
+  Session s(options, d.url);
+  git_remote_callbacks cb = make_callbacks(s);
+  git_proxy_options proxy = make_proxy();
+  int rc = git_remote_connect(remote, GIT_DIRECTION_FETCH, &cb, &proxy, nullptr);
+  if (rc < 0) return transfer_error(rc, s, "cannot fetch from '" + name + "' (" + d.url + ")");
+  Connection conn{remote};
+  const std::string notes_local = notes_tracking_ref(name);
+  for (const auto& h : list_heads(remote)) {
+    auto local = branches ? tracking_ref(remote, h.name) : std::nullopt;
+    if (local && *local != notes_local) d.mapped.push_back({*local, h});
+    if (h.name == k_notes_ref) {
+      d.notes = h.id;
+      d.mapped.push_back({notes_local, h});
+    }
+  }
+  if (!branches && !d.notes) return d;
+  // The configured refspecs do not name the notes; passing any replaces them for this download,
+  // so they are passed along (an empty list = the configured ones).
+  std::vector<std::string> specs;
+  if (d.notes) {
+    if (branches) {
+      git_strarray configured{};
+      git::check(git_remote_get_fetch_refspecs(&configured, remote), "reading the fetch refspecs");
+      for (size_t i = 0; i < configured.count; ++i) specs.emplace_back(configured.strings[i]);
+      git_strarray_dispose(&configured);
+    }
+    specs.push_back(std::string(k_notes_ref) + ":" + notes_local);
+  }
+  std::vector<char*> spec_ptrs;
+  for (auto& spec : specs) spec_ptrs.push_back(spec.data());
+  git_strarray arr{spec_ptrs.data(), spec_ptrs.size()};
+  git_fetch_options fo = GIT_FETCH_OPTIONS_INIT;
+  fo.callbacks = cb;
+  fo.proxy_opts = proxy;
+  fo.update_fetchhead = 0;
+  fo.download_tags = GIT_REMOTE_DOWNLOAD_TAGS_NONE;
+  rc = git_remote_download(remote, specs.empty() ? nullptr : &arr, &fo);
+  if (rc < 0) return transfer_error(rc, s, "cannot fetch from '" + name + "' (" + d.url + ")");
+  d.objects = s.received_objects;
+  return d;
+}
+
+// Moves refs/notes/skl-tests to the remote's test results `theirs` (already downloaded) when
+// that is a fast-forward or it does not exist here; when the two diverged both are kept and a
+// warning says how to combine them. The move is returned.
+Result<std::optional<RefUpdate>> follow_notes(RepoImpl& r, Writer& w, const std::string& name, const git_oid& theirs,
+                                              const std::string& log_message) {
+  auto ours = r.ref_target(k_notes_ref);
+  if (ours && contains_commit(r.raw(), *ours, theirs)) return std::optional<RefUpdate>{};  // same, or ahead here
+  if (ours && !contains_commit(r.raw(), theirs, *ours)) {
+    r.warn("the test results of '" + name + "' have diverged from the ones here; " + k_notes_ref + " was left as it is",
+           "theirs are in " + notes_tracking_ref(name) + "; combine them with 'git notes --ref skl-tests merge -s ours " +
+               notes_tracking_ref(name) + "', then 'skl push " + name + "'");
+    return std::optional<RefUpdate>{};
+  }
+  SKL_TRY_STATUS(w.set_ref(k_notes_ref, theirs, ours, log_message));
+  return std::optional<RefUpdate>{RefUpdate{k_notes_ref, k_notes_ref, hex_or_empty(ours), git::hex(theirs)}};
+}
+
+}  // namespace
+
 // ---- clone ------------------------------------------------------------------------------------
 
 Result<CloneResult> clone(const std::string& url, const std::string& dir_in, const OpContext& ctx,
@@ -547,9 +637,28 @@ Result<CloneResult> clone(const std::string& url, const std::string& dir_in, con
   result.objects = s.received_objects;
   result.head = git::hex(*r.head_commit());
   if (auto b = r.head_branch_ref()) result.branch = short_branch(*b);
+  // git_clone fetched the branches only; the test results need a second, small fetch. A clone
+  // without them is still a good clone.
+  std::optional<git_oid> notes;
+  {
+    auto got = [&]() -> Result<Downloaded> {
+      SKL_TRY(git::Remote origin, lookup_remote(r, "origin"));
+      return download(origin.get(), "origin", options, /*branches=*/false);
+    }();
+    if (got) notes = got->notes;
+    else r.warn("the test results (" + std::string(k_notes_ref) + ") were not copied: " + got.error().message,
+                "fetch them with 'skl fetch origin'");
+  }
   {
     WriterLock lock;
     SKL_TRY_STATUS(lock.acquire(r.skl_dir + "lock", r.ctx.lock_timeout_ms));
+    if (notes) {
+      // Part of the first operation below, as the branches git_clone made are.
+      Writer w(r, result.branch.empty() ? "" : "refs/heads/" + result.branch, r.head_commit());
+      SKL_TRY_STATUS(w.set_ref(notes_tracking_ref("origin"), *notes, std::nullopt, "skl clone " + url));
+      SKL_TRY_STATUS(follow_notes(r, w, "origin", *notes, "skl clone " + url + ": test results"));
+      result.notes = git::hex(*notes);
+    }
     // The first operation: undo stops here, and later operations compare against this view.
     SKL_TRY_STATUS(r.record_op("clone", "clone " + url, View{}, r.read_view(), ""));
     // git_clone checked the files out; record that tree as what the working tree holds.
@@ -567,40 +676,6 @@ Result<CloneResult> clone(const std::string& url, const std::string& dir_in, con
 }
 
 // ---- fetch and pull ---------------------------------------------------------------------------
-
-namespace {
-
-struct Downloaded {
-  std::string url;
-  std::vector<std::pair<std::string, RemoteHead>> mapped;  // local tracking ref → remote head
-  size_t objects = 0;
-};
-
-// Network part of a fetch, outside the writer lock: objects only, no ref moves.
-Result<Downloaded> download(git_remote* remote, const std::string& name, const RemoteOptions& options) {
-  Downloaded d;
-  d.url = remote_url(remote, false);
-  SKL_TRY_STATUS(check_local_url(d.url, "cannot fetch from '" + name + "' (" + d.url + ")"));
-  Session s(options, d.url);
-  git_remote_callbacks cb = make_callbacks(s);
-  git_proxy_options proxy = make_proxy();
-  int rc = git_remote_connect(remote, GIT_DIRECTION_FETCH, &cb, &proxy, nullptr);
-  if (rc < 0) return transfer_error(rc, s, "cannot fetch from '" + name + "' (" + d.url + ")");
-  Connection conn{remote};
-  for (const auto& h : list_heads(remote))
-    if (auto local = tracking_ref(remote, h.name)) d.mapped.push_back({*local, h});
-  git_fetch_options fo = GIT_FETCH_OPTIONS_INIT;
-  fo.callbacks = cb;
-  fo.proxy_opts = proxy;
-  fo.update_fetchhead = 0;
-  fo.download_tags = GIT_REMOTE_DOWNLOAD_TAGS_NONE;
-  rc = git_remote_download(remote, nullptr, &fo);
-  if (rc < 0) return transfer_error(rc, s, "cannot fetch from '" + name + "' (" + d.url + ")");
-  d.objects = s.received_objects;
-  return d;
-}
-
-}  // namespace
 
 Result<FetchResult> fetch(Repo& repo, const std::string& remote_in, const RemoteOptions& options) {
   RepoImpl& r = repo.impl();
@@ -620,6 +695,9 @@ Result<FetchResult> fetch(Repo& repo, const std::string& remote_in, const Remote
       if (current && git_oid_equal(&*current, &head.id)) continue;
       SKL_TRY_STATUS(w.set_ref(local, head.id, current, "skl fetch " + name));
       result.updated.push_back({local, head.name, hex_or_empty(current), git::hex(head.id)});
+    }
+    if (d.notes) {
+      SKL_TRY(result.notes, follow_notes(r, w, name, *d.notes, "skl fetch " + name + ": test results"));
     }
     return ok();
   }));
@@ -699,52 +777,111 @@ Result<PushResult> push(Repo& repo, const std::string& remote_in, const std::str
   git_proxy_options proxy = make_proxy();
   int rc = git_remote_connect(remote.get(), GIT_DIRECTION_PUSH, &cb, &proxy, nullptr);
   if (rc < 0) return transfer_error(rc, s, what);
+  auto notes = r.ref_target(k_notes_ref);
+  bool push_notes = false;
+  std::optional<Session> retry;  // a second push, on its own connection (below)
   {
     Connection conn{remote.get()};
-    std::optional<git_oid> theirs;
-    for (const auto& h : list_heads(remote.get()))
+    std::optional<git_oid> theirs, their_notes;
+    for (const auto& h : list_heads(remote.get())) {
       if (h.name == local_ref) theirs = h.id;
+      if (h.name == k_notes_ref) their_notes = h.id;
+    }
     result.before = hex_or_empty(theirs);
     auto non_ff = [&] {
       return Error::conflict("cannot push '" + branch + "' to '" + name + "': the remote branch has commits that are not here",
                              "run 'skl pull " + name + "' first, then push again");
     };
-    if (theirs && git_oid_equal(&*theirs, &*local)) {
-      result.up_to_date = true;
-    } else {
-      // Refused here, before anything is sent, when the remote's tip is not in our history
-      // (libgit2 would refuse too; this gives the hint).
-      if (theirs) {
+    result.up_to_date = theirs && git_oid_equal(&*theirs, &*local);
+    // Refused here, before anything is sent, when the remote's tip is not in our history
+    // (libgit2 would refuse too; this gives the hint).
+    if (!result.up_to_date && theirs && !contains_commit(r.raw(), *local, *theirs)) return non_ff();
+
+    // The test results go along only as a fast-forward; the branch does not wait for them.
+    if (notes) {
+      result.notes = PushResult::Notes{hex_or_empty(their_notes), hex_or_empty(their_notes), false};
+      push_notes = !their_notes || (!git_oid_equal(&*their_notes, &*notes) && contains_commit(r.raw(), *notes, *their_notes));
+      if (!push_notes && their_notes && !contains_commit(r.raw(), *their_notes, *notes)) {
         git_odb* odb_raw = nullptr;
         git::check(git_repository_odb(&odb_raw, r.raw()), "opening the object database");
         git::Odb odb(odb_raw);
-        if (!git_odb_exists(odb.get(), &*theirs) || git_graph_descendant_of(r.raw(), &*local, &*theirs) != 1)
-          return non_ff();
+        bool known = git_odb_exists(odb.get(), &*their_notes);  // fetched before: diverged, not just newer
+        r.warn("the test results were not pushed: " + std::string(k_notes_ref) + " on '" + name + "' " +
+                   (known ? "has diverged from the one here" : "has results that are not here"),
+               known ? "run 'skl fetch " + name + "', combine them with 'git notes --ref skl-tests merge -s ours " +
+                           notes_tracking_ref(name) + "', then push again"
+                     : "run 'skl fetch " + name + "' (it says how to combine them if they diverged), then push again");
       }
+    }
+
+    // One push of `specs` on the connection `sess` made; a refused ref is not an error here.
+    auto upload = [&](Session& sess, const git_remote_callbacks& callbacks, std::vector<std::string> specs) -> Status {
       // libgit2's local transport takes a ref name only, not a commit id, as the source.
-      std::string spec = local_ref + ":" + local_ref;
-      char* specs[] = {spec.data()};
-      git_strarray arr{specs, 1};
+      std::vector<char*> spec_ptrs;
+      for (auto& spec : specs) spec_ptrs.push_back(spec.data());
+      git_strarray arr{spec_ptrs.data(), spec_ptrs.size()};
       git_push_options po = GIT_PUSH_OPTIONS_INIT;
-      po.callbacks = cb;
+      po.callbacks = callbacks;
       po.proxy_opts = proxy;
-      rc = git_remote_upload(remote.get(), &arr, &po);
-      if (rc < 0 && s.rejected.empty()) {
-        if (rc == GIT_ENONFASTFORWARD) return non_ff();
-        return transfer_error(rc, s, what);
+      int urc = git_remote_upload(remote.get(), &arr, &po);
+      if (urc < 0 && sess.rejected.empty()) {
+        if (urc == GIT_ENONFASTFORWARD) return non_ff();
+        return transfer_error(urc, sess, what);
       }
-      if (!s.rejected.empty())  // one ref was pushed, so at most one refusal
-        return Error::failed("the remote rejected " + s.rejected.front().first + ": " + s.rejected.front().second,
-                             "the server refused the update (a hook or its settings); see the 'remote:' lines above");
-      for (const auto& [ref, id] : s.pushing)
+      return ok();
+    };
+    std::vector<std::string> specs;
+    if (!result.up_to_date) specs.push_back(local_ref + ":" + local_ref);
+    if (push_notes) specs.push_back(std::string(k_notes_ref) + ":" + k_notes_ref);
+    Session* done = &s;
+    std::string notes_refusal;
+    if (!specs.empty()) {
+      SKL_TRY_STATUS(upload(s, cb, specs));
+      for (const auto& [ref, status] : s.rejected)
+        if (ref == k_notes_ref) notes_refusal = status;
+      bool branch_refused = std::any_of(s.rejected.begin(), s.rejected.end(), [&](const auto& x) { return x.first == local_ref; });
+      if (branch_refused && push_notes) {
+        // A pre-receive hook declines every ref of a push when it refuses one: the branch is sent
+        // again on its own, so a server that does not take the notes does not stop it.
+        if (notes_refusal.empty()) notes_refusal = "not accepted with the branch";
+        push_notes = false;
+        git_remote_disconnect(remote.get());
+        retry.emplace(options, result.url);
+        git_remote_callbacks cb2 = make_callbacks(*retry);
+        rc = git_remote_connect(remote.get(), GIT_DIRECTION_PUSH, &cb2, &proxy, nullptr);
+        if (rc < 0) return transfer_error(rc, *retry, what);
+        SKL_TRY_STATUS(upload(*retry, cb2, {local_ref + ":" + local_ref}));
+        done = &*retry;
+      }
+      for (const auto& [ref, status] : done->rejected)
+        if (ref == local_ref)
+          return Error::failed("the remote rejected " + ref + ": " + status,
+                               "the server refused the update (a hook or its settings); see the 'remote:' lines above");
+      if (!notes_refusal.empty()) {
+        push_notes = false;
+        r.warn("the test results were not pushed: the remote rejected " + std::string(k_notes_ref) + ": " + notes_refusal,
+               "the server refused the update (a hook or its settings); see the 'remote:' lines above");
+      }
+      for (const auto& [ref, id] : done->pushing) {
         if (ref == local_ref) local = id;
+        if (ref == k_notes_ref && push_notes) notes = id;
+      }
       result.after = git::hex(*local);
+      if (push_notes) {
+        result.notes->after = git::hex(*notes);
+        result.notes->pushed = true;
+      }
     }
   }
 
-  // The remote-tracking ref follows what the remote now holds; the upstream is configuration.
+  // The remote-tracking refs follow what the remote now holds; the upstream is configuration.
   auto tracking = tracking_ref(remote.get(), local_ref);
   SKL_TRY_STATUS(r.write_op("push", "push " + branch + " to " + name, [&](Writer& w) -> Status {
+    if (push_notes) {
+      auto current = r.ref_target(notes_tracking_ref(name));
+      if (!current || !git_oid_equal(&*current, &*notes))
+        SKL_TRY_STATUS(w.set_ref(notes_tracking_ref(name), *notes, current, "skl push " + name + ": test results"));
+    }
     if (!tracking) return ok();
     auto current = r.ref_target(*tracking);
     if (current && git_oid_equal(&*current, &*local)) return ok();

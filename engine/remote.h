@@ -3,6 +3,9 @@
 // (progress callbacks, where the ssh keys and known_hosts are) and prints the results.
 // Every ref these operations move goes through the write path, so `skl op log` shows it and
 // `skl undo` can reverse it (the remote itself is never changed by undo).
+// The test results `skl test --record` keeps in refs/notes/skl-tests travel with the branches:
+// fetched into refs/notes/remotes/<remote>/skl-tests, and moved here and on the remote only by
+// fast-forward; diverged notes are kept apart and reported as a warning, never forced.
 #pragma once
 
 #include <cstddef>
@@ -92,22 +95,28 @@ struct CloneResult {
   std::string branch;    // checked-out branch ("main")
   std::string head;      // its commit (hex)
   size_t objects = 0;    // objects received
+  std::string notes;     // the test results copied into refs/notes/skl-tests (hex); empty = none
   std::vector<Warning> warnings;  // for the CLI to print (the index could not be built …)
 };
 // Clones URL into DIR (which must not exist or be empty), checks that the result is a skl
 // repository (skl.json at HEAD; otherwise the directory is removed and an invalid error is
-// returned) and records the first operation ("clone").
+// returned), copies the remote's test results (refs/notes/skl-tests, also as
+// refs/notes/remotes/origin/skl-tests) and records the first operation ("clone"). Test results
+// that cannot be fetched are a warning, not an error.
 Result<CloneResult> clone(const std::string& url, const std::string& dir, const OpContext& ctx,
                           const RemoteOptions& options);
 
 struct FetchResult {
   std::string remote;
   std::string url;
-  std::vector<RefUpdate> updated;  // remote-tracking refs that moved (sorted by ref)
+  std::vector<RefUpdate> updated;  // remote-tracking refs that moved (sorted by ref), the notes' one included
   size_t objects = 0;              // objects received
+  std::optional<RefUpdate> notes;  // refs/notes/skl-tests created or fast-forwarded to the remote's
 };
-// Updates refs/remotes/<remote>/* from the remote's branches (one recorded operation "fetch").
-// `remote` empty = default_remote().
+// Updates refs/remotes/<remote>/* from the remote's branches and, when the remote has test results,
+// refs/notes/remotes/<remote>/skl-tests from its refs/notes/skl-tests; refs/notes/skl-tests follows
+// when that is a fast-forward (or it does not exist), else a warning says how to combine them. One
+// recorded operation "fetch". `remote` empty = default_remote().
 Result<FetchResult> fetch(Repo& repo, const std::string& remote, const RemoteOptions& options);
 
 struct PullResult {
@@ -127,13 +136,23 @@ struct PushResult {
   std::string remote_ref;    // "refs/heads/main" on the remote
   std::string before;        // the remote's value before (hex; empty = new branch there)
   std::string after;         // what it holds now
-  bool up_to_date = false;   // nothing was sent
+  bool up_to_date = false;   // the branch was already there (test results may still have been sent)
   bool upstream_set = false; // branch.<branch>.remote/merge were written
+  // refs/notes/skl-tests, when it exists here. `pushed` only for a fast-forward (or a new ref
+  // there); otherwise a warning on the repo says why not and how to reconcile.
+  struct Notes {
+    std::string before;      // the remote's value before (hex; empty = none there)
+    std::string after;       // what it holds now
+    bool pushed = false;
+  };
+  std::optional<Notes> notes;
 };
 // Pushes `branch` (empty = the current one) to the same name on `remote` (empty =
 // default_remote()). A non-fast-forward is refused (conflict, hint "run 'skl pull' first"); a
 // server that refuses the update (a hook) gives a failed error "the remote rejected REF: STATUS".
-// With set_upstream the branch tracks the remote branch afterwards.
+// With set_upstream the branch tracks the remote branch afterwards. refs/notes/skl-tests goes along
+// when it is a fast-forward of the remote's; when not (or the server refuses it) the branch is
+// still pushed and a warning says the test results were not.
 Result<PushResult> push(Repo& repo, const std::string& remote, const std::string& branch, bool set_upstream,
                         const RemoteOptions& options);
 

@@ -198,4 +198,130 @@ expect_rc 2 skl remote remove origin
 contains "$ERR" "no remote named 'origin'"
 expect_rc 2 skl push
 contains "$ERR" "no remote named 'origin'"
+
+# Test results (refs/notes/skl-tests) travel with the branches, only ever as fast-forwards.
+# Everything above had none, and none appeared anywhere.
+[ -z "$(git -C "$SANDBOX/server.git" for-each-ref refs/notes)" ] || fail "notes on the server without 'skl test --record'"
+[ -z "$(git -C "$SANDBOX/carol" for-each-ref refs/notes)" ] || fail "notes in a clone without 'skl test --record'"
+notes_of() { git -C "$1" rev-parse -q --verify refs/notes/skl-tests || true; }
+
+cd "$SANDBOX"
+new_repo dana
+printf 'def place_at(obj, x, y):\n    """Put obj down with its centre at (x, y)."""\n' >"$SANDBOX/pa_h.py"
+expect_ok skl propose place_at --header "$SANDBOX/pa_h.py"
+printf 'def place_at(obj, x, y):\n    """Put obj down with its centre at (x, y)."""\n    put_first_on_second(get_object_pose(obj), Pose(Point3D(x, y, 0.1)))\n' >"$SANDBOX/pa.py"
+expect_ok skl edit place_at --file "$SANDBOX/pa.py" -m "first version"
+printf 'objs = get_objects()\nplace_at(objs[0], 0.5, 0.1)\n' >"$SANDBOX/pa_task.py"
+expect_ok skl task add place_at --instruction "put the first block at (0.5, 0.1)" --scene "2 red blocks" --code "$SANDBOX/pa_task.py"
+expect_ok skl test --record
+contains "$OUT" "1 passed, 0 failed"
+N1=$(notes_of .)
+[ -n "$N1" ] || fail "skl test --record wrote no refs/notes/skl-tests"
+git init -q --bare "$SANDBOX/notes.git"
+expect_ok skl remote add origin ../notes.git
+expect_ok skl push -u
+contains "$OUT" " * [new branch]      main -> main"
+contains "$OUT" " * [new reference]   refs/notes/skl-tests -> refs/notes/skl-tests"
+not_contains "$ERR" "warning:"
+equals "$(notes_of ../notes.git)" "$N1" "server's notes after the first push"
+equals "$(git rev-parse refs/notes/remotes/origin/skl-tests)" "$N1" "dana's remote-tracking notes after push"
+expect_ok skl push --json
+contains "$OUT" '"up_to_date": true'
+contains "$OUT" '"pushed": false'
+expect_ok skl push
+contains "$OUT" "Everything up to date"
+
+# A clone brings the results along, in the clone's single operation.
+cd "$SANDBOX"
+expect_ok skl clone notes.git erin
+contains "$OUT" "Test results copied to refs/notes/skl-tests ($(git -C notes.git rev-parse --short=7 refs/notes/skl-tests))"
+cd erin
+equals "$(notes_of .)" "$N1" "erin's notes after clone"
+equals "$(git rev-parse refs/notes/remotes/origin/skl-tests)" "$N1" "erin's remote-tracking notes after clone"
+NOTE=$(git notes --ref skl-tests show HEAD)
+contains "$NOTE" '"summary"' "the note in the clone"
+contains "$NOTE" '"passed": 1' "the note in the clone"
+expect_ok skl op log --json
+equals "$(echo "$OUT" | /usr/bin/python3 -c 'import json,sys; ops=json.load(sys.stdin); print(len(ops), ops[-1]["kind"])')" "1 clone" "op log after a clone with notes"
+
+# Dana changes the skill and records again; erin's pull fast-forwards branch and notes.
+cd "$SANDBOX/dana"
+printf 'def place_at(obj, x, y):\n    """Put obj down with its centre at (x, y)."""\n    # tidied\n    put_first_on_second(get_object_pose(obj), Pose(Point3D(x, y, 0.1)))\n' >"$SANDBOX/pa.py"
+expect_ok skl edit place_at --file "$SANDBOX/pa.py" -m "tidy"
+expect_ok skl test --record
+N2=$(notes_of .)
+expect_ok skl push
+contains "$OUT" "   $(git rev-parse --short=7 "$N1")..$(git rev-parse --short=7 "$N2")  refs/notes/skl-tests -> refs/notes/skl-tests"
+equals "$(notes_of ../notes.git)" "$N2" "server's notes after a fast-forward push"
+cd "$SANDBOX/erin"
+expect_ok skl pull
+contains "$OUT" "Fast-forward"
+contains "$OUT" "Fast-forward refs/notes/skl-tests to $(git rev-parse --short=7 "$N2") (test results of 'origin')"
+not_contains "$ERR" "warning:"
+equals "$(notes_of .)" "$N2" "erin's notes after pull"
+contains "$(git notes --ref skl-tests show HEAD)" '"summary"' "note on the pulled commit"
+# The fetch of the pull moved the notes: undoing it (after the merge) puts them back.
+expect_ok skl undo
+expect_ok skl undo
+equals "$(notes_of .)" "$N1" "erin's notes after undoing the pull's fetch"
+equals "$(git rev-parse refs/notes/remotes/origin/skl-tests)" "$N1" "remote-tracking notes after undo"
+expect_ok skl redo
+expect_ok skl redo
+equals "$(notes_of .)" "$N2" "erin's notes after redo"
+equals "$(git rev-parse HEAD)" "$(git -C ../dana rev-parse HEAD)" "erin's branch after redo"
+
+# Diverged: dana records again on the same commit and pushes (only the notes move); erin adds a
+# skill and records on it. Erin's branch is pushed, her notes are not, and the server's stay.
+cd "$SANDBOX/dana"
+expect_ok skl test --record
+N4=$(notes_of .)
+expect_ok skl push
+contains "$OUT" "..$(git rev-parse --short=7 "$N4")  refs/notes/skl-tests -> refs/notes/skl-tests"
+not_contains "$OUT" "main -> main"
+equals "$(notes_of ../notes.git)" "$N4" "server's notes after a notes-only push"
+cd "$SANDBOX/erin"
+write_skill ../grip.py grip "    ..."
+expect_ok skl propose grip --header ../grip.py -m "erin's gripper"
+expect_ok skl test --record
+N3=$(notes_of .)
+expect_ok skl push
+contains "$OUT" "main -> main"
+not_contains "$OUT" "refs/notes/skl-tests"
+contains "$ERR" "warning: the test results were not pushed: refs/notes/skl-tests on 'origin' has results that are not here"
+contains "$ERR" "hint: run 'skl fetch origin'"
+equals "$(git -C ../notes.git rev-parse main)" "$(git rev-parse HEAD)" "the branch was pushed despite the notes"
+equals "$(notes_of ../notes.git)" "$N4" "server's diverged notes not overwritten"
+expect_ok skl push --json
+contains "$OUT" '"pushed": false'
+contains "$OUT" "\"before\": \"$N4\""
+equals "$(notes_of ../notes.git)" "$N4" "server's notes after a second push"
+# Fetch keeps both: theirs under refs/notes/remotes/origin/, ours where it was, and says how to
+# combine them; then push knows they diverged.
+expect_ok skl fetch
+contains "$OUT" "refs/notes/skl-tests -> refs/notes/remotes/origin/skl-tests"
+contains "$ERR" "warning: the test results of 'origin' have diverged from the ones here"
+contains "$ERR" "git notes --ref skl-tests merge -s ours refs/notes/remotes/origin/skl-tests"
+equals "$(notes_of .)" "$N3" "erin's notes kept by a diverged fetch"
+equals "$(git rev-parse refs/notes/remotes/origin/skl-tests)" "$N4" "remote-tracking notes after a diverged fetch"
+expect_ok skl push
+contains "$OUT" "Everything up to date"
+contains "$ERR" "warning: the test results were not pushed: refs/notes/skl-tests on 'origin' has diverged from the one here"
+contains "$ERR" "hint: run 'skl fetch origin', combine them with 'git notes --ref skl-tests merge -s ours refs/notes/remotes/origin/skl-tests', then push again"
+equals "$(notes_of ../notes.git)" "$N4" "server's notes after a push that knows they diverged"
+# The hint works: after the merge the push is a fast-forward, and dana's pull brings both notes.
+git notes --ref skl-tests merge -q -s ours refs/notes/remotes/origin/skl-tests
+N5=$(notes_of .)
+expect_ok skl push
+contains "$OUT" "$(git rev-parse --short=7 "$N4")..$(git rev-parse --short=7 "$N5")  refs/notes/skl-tests -> refs/notes/skl-tests"
+not_contains "$ERR" "warning:"
+equals "$(notes_of ../notes.git)" "$N5" "server's notes after the combined push"
+cd "$SANDBOX/dana"
+expect_ok skl pull
+contains "$OUT" "Fast-forward refs/notes/skl-tests to $(git rev-parse --short=7 "$N5")"
+contains "$(git notes --ref skl-tests show HEAD)" '"summary"' "erin's note on her commit, in dana's repository"
+contains "$(git notes --ref skl-tests show HEAD~1)" '"summary"' "dana's note, kept"
+# In step again: a fetch has nothing to say.
+expect_ok skl fetch
+contains "$OUT" "Already up to date"
+not_contains "$ERR" "warning:"
 echo ok
