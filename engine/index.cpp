@@ -121,7 +121,7 @@ std::string join(const std::vector<std::string>& v, char sep) {
 
 // Versions count the events that produce a new implementation of a skill (issue 2: "@3 = the
 // third accepted-or-edited version"); a commit without an Skl-Event is a hand edit with plain git.
-constexpr const char* k_version_events = "('accept','edit','revert','merge','import','')";
+constexpr const char* k_version_events = "('accept','edit','revert','merge','import','refine-header','')";
 
 struct SkillEntryPair {
   std::optional<git_oid> py, json;

@@ -71,11 +71,23 @@ Result<SkillRef> parse_skill_ref(std::string_view text) {
   return r;
 }
 
-Result<std::string> check_skill_source(const std::string& name, const std::string& source, bool need_docstring) {
-  if (source.find('\0') != std::string::npos) return Error::invalid("the source of '" + name + "' contains NUL bytes");
-  // Find the top-level def line.
+namespace {
+
+// Where the header of the top-level `def name(` lies in a source: offsets into it, npos when
+// absent. The signature ends at the first ':' outside brackets; the docstring is a triple-quoted
+// string starting on a later line.
+struct HeaderSpan {
+  size_t def_line = std::string::npos;   // start of the def line
+  size_t colon = std::string::npos;      // the ':' ending the signature
+  size_t doc_open = std::string::npos;   // the opening quotes (after an r/R prefix)
+  size_t doc_close = std::string::npos;  // the closing quotes
+  size_t end = std::string::npos;        // just past the header's last line (its newline included)
+};
+
+Result<HeaderSpan> find_header(const std::string& name, const std::string& source) {
+  HeaderSpan h;
   std::string want = "def " + name;
-  size_t pos = 0, def_line = std::string::npos;
+  size_t pos = 0;
   while (pos <= source.size()) {
     size_t nl = source.find('\n', pos);
     std::string line = source.substr(pos, nl == std::string::npos ? std::string::npos : nl - pos);
@@ -83,20 +95,19 @@ Result<std::string> check_skill_source(const std::string& name, const std::strin
       size_t k = want.size();
       while (k < line.size() && (line[k] == ' ' || line[k] == '\t')) ++k;
       if (k < line.size() && line[k] == '(') {
-        def_line = pos;
+        h.def_line = pos;
         break;
       }
     }
     if (nl == std::string::npos) break;
     pos = nl + 1;
   }
-  if (def_line == std::string::npos) {
+  if (h.def_line == std::string::npos) {
     std::string hint = "the file must define the function: def " + name + "(...):";
     return Error::invalid("no top-level 'def " + name + "(' in the source", hint);
   }
-  // The signature ends at the first ':' that closes the parentheses.
   int depth = 0;
-  size_t i = def_line;
+  size_t i = h.def_line;
   for (; i < source.size(); ++i) {
     char c = source[i];
     if (c == '(' || c == '[' || c == '{') ++depth;
@@ -104,8 +115,9 @@ Result<std::string> check_skill_source(const std::string& name, const std::strin
     else if (c == ':' && depth == 0) break;
   }
   if (i >= source.size()) return Error::invalid("the signature of '" + name + "' does not end with ':'");
+  h.colon = i;
   size_t after = source.find('\n', i);
-  std::string doc;
+  h.end = after == std::string::npos ? source.size() : after + 1;
   if (after != std::string::npos) {
     size_t s = source.find_first_not_of(" \t\r\n", after);
     if (s != std::string::npos) {
@@ -113,16 +125,108 @@ Result<std::string> check_skill_source(const std::string& name, const std::strin
       if (q < source.size() && (source[q] == 'r' || source[q] == 'R')) ++q;
       if (source.compare(q, 3, "\"\"\"") == 0 || source.compare(q, 3, "'''") == 0) {
         std::string quote = source.substr(q, 3);
-        size_t end = source.find(quote, q + 3);
-        if (end == std::string::npos) return Error::invalid("the docstring of '" + name + "' is not closed");
-        doc = first_line(source.substr(q + 3, end - q - 3), 200);
+        size_t close = source.find(quote, q + 3);
+        if (close == std::string::npos) return Error::invalid("the docstring of '" + name + "' is not closed");
+        h.doc_open = q;
+        h.doc_close = close;
+        size_t nl = source.find('\n', close + 3);
+        h.end = nl == std::string::npos ? source.size() : nl + 1;
       }
     }
   }
+  return h;
+}
+
+std::string leading_space(std::string_view line) {
+  size_t k = line.find_first_not_of(" \t");
+  return std::string(line.substr(0, k == std::string_view::npos ? line.size() : k));
+}
+
+// The name of the first top-level `def NAME(`, or empty.
+std::string defined_name(const std::string& source) {
+  size_t pos = 0;
+  while (pos < source.size()) {
+    if (source.compare(pos, 4, "def ") == 0) {
+      size_t k = pos + 4;
+      while (k < source.size() && source[k] == ' ') ++k;
+      size_t b = k;
+      while (k < source.size() && (std::isalnum(static_cast<unsigned char>(source[k])) || source[k] == '_')) ++k;
+      return source.substr(b, k - b);
+    }
+    size_t nl = source.find('\n', pos);
+    if (nl == std::string::npos) break;
+    pos = nl + 1;
+  }
+  return {};
+}
+
+}  // namespace
+
+Result<std::string> check_skill_source(const std::string& name, const std::string& source, bool need_docstring) {
+  if (source.find('\0') != std::string::npos) return Error::invalid("the source of '" + name + "' contains NUL bytes");
+  SKL_TRY(HeaderSpan h, find_header(name, source));
+  std::string doc;
+  if (h.doc_open != std::string::npos) doc = first_line(source.substr(h.doc_open + 3, h.doc_close - h.doc_open - 3), 200);
   if (need_docstring && doc.empty())
     return Error::invalid("the header of '" + name + "' has no docstring",
                           "write a docstring saying what the skill does, its arguments and its result, right after the def line");
   return doc;
+}
+
+Result<std::string> skill_header(const std::string& source, const std::string& name) {
+  SKL_TRY(HeaderSpan h, find_header(name, source));
+  std::string header = source.substr(h.def_line, h.end - h.def_line);
+  if (header.empty() || header.back() != '\n') header.push_back('\n');
+  return header;
+}
+
+Result<std::string> replace_header(const std::string& source, const std::string& name, const std::string& header_in) {
+  SKL_TRY(HeaderSpan old, find_header(name, source));
+  std::string header = with_final_newline(header_in);
+  SKL_TRY(HeaderSpan h, find_header(name, header));
+  // A body on the def line itself (`def f(x): return x`) leaves nothing to splice after.
+  size_t nl = source.find('\n', old.colon);
+  std::string rest_of_def = source.substr(old.colon + 1, nl == std::string::npos ? std::string::npos : nl - old.colon - 1);
+  size_t c = rest_of_def.find_first_not_of(" \t\r");
+  if (c != std::string::npos && rest_of_def[c] != '#')
+    return Error::invalid("the body of '" + name + "' is on its def line; its header cannot be replaced",
+                          "put the body on lines of its own with 'skl edit " + name + "' first");
+  // Only the def line(s) and the docstring of the new header: a body the model wrote (`pass`) goes.
+  header = header.substr(h.def_line, h.end - h.def_line);
+  if (header.empty() || header.back() != '\n') header.push_back('\n');
+  std::string body = source.substr(old.end);
+  // The new docstring's lines take the body's indentation, so the function stays one block.
+  std::string body_indent;
+  for (size_t p = 0; p < body.size();) {
+    size_t e = body.find('\n', p);
+    std::string_view line(body.data() + p, (e == std::string::npos ? body.size() : e) - p);
+    size_t first = line.find_first_not_of(" \t\r");
+    if (first != std::string_view::npos && line[first] != '#') {
+      body_indent = leading_space(line);
+      break;
+    }
+    if (e == std::string::npos) break;
+    p = e + 1;
+  }
+  size_t colon = h.colon - h.def_line;
+  size_t sig_nl = header.find('\n', colon);
+  if (!body_indent.empty() && sig_nl != std::string::npos && sig_nl + 1 < header.size()) {
+    std::string head = header.substr(0, sig_nl + 1), doc_lines = header.substr(sig_nl + 1);
+    std::string doc_indent = leading_space(doc_lines.substr(0, doc_lines.find('\n')));
+    if (!doc_indent.empty() && doc_indent != body_indent) {
+      std::string out;
+      for (size_t p = 0; p < doc_lines.size();) {
+        size_t e = doc_lines.find('\n', p);
+        std::string line = doc_lines.substr(p, e == std::string::npos ? std::string::npos : e - p + 1);
+        if (line.rfind(doc_indent, 0) == 0) line = body_indent + line.substr(doc_indent.size());
+        out += line;
+        if (e == std::string::npos) break;
+        p = e + 1;
+      }
+      header = head + out;
+    }
+  }
+  return source.substr(0, old.def_line) + header + body;
 }
 
 std::string rename_def(const std::string& source, const std::string& old_name, const std::string& new_name) {
@@ -252,8 +356,55 @@ Result<std::vector<SkillSummary>> list_skills(Repo& repo) {
   return out;
 }
 
+format::Json transcript_json(const std::string& event, const std::string& skill, const LlmProvenance& llm) {
+  format::Json steps = format::Json::array();
+  for (const auto& st : llm.steps) {
+    format::Json exchanges = format::Json::array();
+    for (const auto& ex : st.exchanges) {
+      format::Json messages = format::Json::array();
+      for (const auto& m : ex.messages) messages.push_back({{"role", m.role}, {"content", m.content}});
+      const CallRecord& c = ex.call;
+      exchanges.push_back({{"messages", messages},
+                           {"answer", ex.answer},
+                           {"call",
+                            {{"provider", c.provider},
+                             {"base_url", c.base_url},
+                             {"model", c.model},
+                             {"latency_ms", c.latency_ms},
+                             {"attempts", c.attempts},
+                             {"usage",
+                              {{"prompt_tokens", c.usage.prompt_tokens},
+                               {"completion_tokens", c.usage.completion_tokens},
+                               {"total_tokens", c.usage.total_tokens}}},
+                             {"request_fingerprint", c.request_fingerprint}}}});
+    }
+    steps.push_back({{"family", st.family},
+                     {"family_sha256", st.family_sha256},
+                     {"rendered_sha256", st.rendered_sha256},
+                     {"reask_problems", st.reask_problems},
+                     {"exchanges", exchanges}});
+  }
+  return {{"format_version", 1}, {"event", event}, {"skill", skill}, {"model", llm.model}, {"edited", llm.edited},
+          {"steps", steps}};
+}
+
+namespace {
+
+// Adds the LLM's trailers to `msg` and the transcript file to `edits`; returns the file's path.
+std::string add_provenance(const std::string& event, const std::string& name, const LlmProvenance& llm,
+                           format::CommitMessage& msg, std::vector<FileEdit>& edits) {
+  msg.add(format::k_trailer_model, llm.model);
+  for (const auto& st : llm.steps) msg.add(format::k_trailer_prompt, st.rendered_sha256);
+  // 16 hex digits from the kernel's randomness, as skill ids draw them: no two transcripts collide.
+  std::string path = "transcripts/" + event + "-" + name + "-" + format::new_skill_id().substr(3) + ".json";
+  edits.push_back({path, format::canonical(transcript_json(event, name, llm))});
+  return path;
+}
+
+}  // namespace
+
 Result<CommitResult> propose_skill(Repo& repo, const std::string& name, const std::string& header,
-                                   const std::string& message) {
+                                   const std::string& message, const LlmProvenance* llm, std::string* transcript_path) {
   SKL_TRY_STATUS(format::check_skill_name(name));
   SKL_TRY_STATUS(no_merge_in_progress(repo));
   std::string source = with_final_newline(header);
@@ -272,10 +423,61 @@ Result<CommitResult> propose_skill(Repo& repo, const std::string& name, const st
     meta.created = now_rfc3339();
     meta.description = doc;
     auto msg = message_for("propose", subject_for("propose", name, message, doc), message, meta);
-    SKL_TRY(git_oid id, w.commit({{format::skill_source_path(name), source},
-                                  {format::skill_meta_path(name), format::canonical(format::to_json(meta))}},
-                                 msg));
+    std::vector<FileEdit> edits{{format::skill_source_path(name), source},
+                                {format::skill_meta_path(name), format::canonical(format::to_json(meta))}};
+    std::string path;
+    if (llm) path = add_provenance("propose", name, *llm, msg, edits);
+    SKL_TRY(git_oid id, w.commit(edits, msg));
     out = {git::hex(id), msg.subject};
+    if (transcript_path) *transcript_path = path;
+    return ok();
+  }));
+  return out;
+}
+
+Result<CommitResult> refine_header(Repo& repo, const std::string& name, const std::string& header_in,
+                                   const std::string& message, const std::optional<std::string>& expected_source,
+                                   const LlmProvenance* llm, std::string* transcript_path) {
+  SKL_TRY_STATUS(format::check_skill_name(name));
+  SKL_TRY_STATUS(no_merge_in_progress(repo));
+  std::string header = with_final_newline(header_in);
+  std::string named = defined_name(header);
+  if (named.empty()) return Error::invalid("the new header of '" + name + "' has no def line");
+  if (named != name)
+    return Error::failed("the new header renames '" + name + "' to '" + named + "'; nothing was changed",
+                         "rename a skill with 'skl mv " + name + " " + named + "'; ask again without a new name");
+  SKL_TRY_STATUS(check_skill_source(name, header, true));
+  RepoImpl& r = repo.impl();
+  CommitResult out;
+  SKL_TRY_STATUS(r.write_op("refine-header", "refine-header " + name, [&](Writer& w) -> Status {
+    git::Tree tip = w.tip_tree();
+    TreeSkills skills = r.read_skills(tip.get());
+    const SkillFile* f = skills.by_name(name);
+    if (!f) return no_such_skill(name);
+    if (expected_source && *expected_source != f->source)
+      return Error::conflict("skill '" + name + "' was changed by another operation since this refinement started (now at " +
+                                 short_id(git::hex(*w.tip())) + ")",
+                             "retry: run 'skl propose --refine " + name + "' again");
+    std::string source;
+    if (f->meta.status == format::SkillStatus::proposed) {
+      SKL_TRY(source, skill_header(header, name));
+    } else {
+      SKL_TRY(source, replace_header(f->source, name, header));
+    }
+    SKL_TRY(std::string doc, check_skill_source(name, source, true));
+    if (f->source == source)
+      return Error::failed("nothing changed: the refined header of '" + name + "' is the same as the current one",
+                           "say more precisely what to change");
+    format::SkillMeta meta = f->meta;
+    meta.description = doc;
+    auto msg = message_for("refine-header", subject_for("refine-header", name, message, "new header"), message, meta);
+    std::vector<FileEdit> edits{{format::skill_source_path(name), source},
+                                {format::skill_meta_path(name), format::canonical(format::to_json(meta))}};
+    std::string path;
+    if (llm) path = add_provenance("refine-header", name, *llm, msg, edits);
+    SKL_TRY(git_oid id, w.commit(edits, msg));
+    out = {git::hex(id), msg.subject};
+    if (transcript_path) *transcript_path = path;
     return ok();
   }));
   return out;

@@ -8,7 +8,9 @@
 #include <string_view>
 #include <vector>
 
+#include "engine/llm.h"
 #include "engine/repo.h"
+#include "repo_format/json_io.h"
 
 namespace skl::engine {
 
@@ -53,9 +55,55 @@ struct SkillSource {
 // name: what a rollout's code may call.
 Result<std::vector<SkillSource>> skill_sources(Repo& repo, const std::string& rev = "");
 
-// A new skill from a header and docstring written by hand. `message` is the user's text.
+// ---- LLM-made revisions (SPEC §4, §7) ----------------------------------------------------------
+
+// One request to the LLM and its answer.
+struct LlmExchange {
+  std::vector<ChatMessage> messages;  // as sent: a re-ask carries the first answer and the re-ask
+  std::string answer;
+  CallRecord call;
+};
+
+// One prompt family rendered and answered, with its one automatic re-ask when one was needed.
+struct LlmStep {
+  std::string family, family_sha256, rendered_sha256;
+  std::vector<LlmExchange> exchanges;  // one, or two after a re-ask
+  std::string reask_problems;          // what was wrong with the re-asked answer (empty: none)
+};
+
+// What an LLM-made commit records: the trailers Skl-Model and, per step in order, Skl-Prompt (the
+// rendered prompt's SHA-256); and the whole transcript as transcripts/<event>-<skill>-<16 hex>.json
+// (canonical JSON, repo_format/FORMAT.md) in the same commit.
+struct LlmProvenance {
+  std::string model;
+  std::vector<LlmStep> steps;
+  bool edited = false;  // the person changed the answer by hand before it was committed
+};
+
+// The transcript file's JSON (what propose_skill and refine_header commit).
+format::Json transcript_json(const std::string& event, const std::string& skill, const LlmProvenance& llm);
+
+// A new skill from a header and docstring, written by hand or, with `llm`, by the LLM (the
+// transcript is committed with it; its path goes to `transcript_path` when given). `message` is the
+// user's text.
 Result<CommitResult> propose_skill(Repo& repo, const std::string& name, const std::string& header,
-                                   const std::string& message);
+                                   const std::string& message, const LlmProvenance* llm = nullptr,
+                                   std::string* transcript_path = nullptr);
+
+// A new header (def line(s) and docstring) for an existing skill, made by the LLM from the user's
+// words (event refine-header). A proposed skill's source becomes the header; an implemented one
+// keeps its body (and anything above the def line). Refused when the header names another function
+// (renaming is `skl mv`), when nothing changes, and, like edit_skill, when the skill is no longer
+// `expected_source`. `message` is the user's words.
+Result<CommitResult> refine_header(Repo& repo, const std::string& name, const std::string& header,
+                                   const std::string& message, const std::optional<std::string>& expected_source,
+                                   const LlmProvenance* llm = nullptr, std::string* transcript_path = nullptr);
+
+// The def line(s) and docstring of the top-level `def name(` in `source`, ending in a newline.
+Result<std::string> skill_header(const std::string& source, const std::string& name);
+// `source` with its def line(s) and docstring replaced by `header`; the body and the lines above
+// the def are kept, and the header's docstring takes the body's indentation.
+Result<std::string> replace_header(const std::string& source, const std::string& name, const std::string& header);
 
 // A new revision by hand. `expected_source` is the source the edit started from (read before the
 // user edited): when the skill changed since, the edit is refused with a retry hint and nothing
