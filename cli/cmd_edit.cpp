@@ -16,8 +16,10 @@ struct EditOptions {
   bool json = false;
 };
 
+CLI::Option* g_name_option = nullptr;  // given, even empty: a skill edit; absent: the session's
+
 int run_edit(const EditOptions& o) {
-  if (o.name.empty()) return run_session_edit(o.file, o.task_file, o.message, o.json);
+  if (g_name_option && g_name_option->count() == 0) return run_session_edit(o.file, o.task_file, o.message, o.json);
   if (!o.task_file.empty()) return report(Error::invalid("--task-file is for a teaching session's attempt ('skl edit' without NAME)"));
   auto repo = open_repo();
   if (!repo) return report(repo.error());
@@ -78,7 +80,7 @@ int run_edit(const EditOptions& o) {
 void setup_edit(CLI::App& app) {
   auto o = std::make_shared<EditOptions>();
   auto* cmd = add_command(app, "edit", "Write a new revision of a skill by hand", o, run_edit);
-  cmd->add_option("NAME", o->name, "Skill to edit (none: the open teaching session's current attempt)");
+  g_name_option = cmd->add_option("NAME", o->name, "Skill to edit (none: the open teaching session's current attempt)");
   cmd->add_option("--task-file", o->task_file, "With no NAME: the attempt's task code from FILE")->type_name("FILE");
   cmd->add_option("--file", o->file, "Take the new source from FILE ('-' = stdin) instead of $EDITOR")->type_name("FILE");
   cmd->add_option("-m,--message", o->message, "What changed and why (the commit body)")->type_name("TEXT");

@@ -49,6 +49,7 @@ Result<std::unique_ptr<Context>> make_context(engine::Repo& repo, const TeachOpt
   c->ctx.runtime = &*c->rt;
   c->ctx.candidates = o.candidates;
   c->ctx.bug_fix_attempts = o.bug_fix;
+  ensure_skl_dir(repo.workdir());
   c->ctx.pictures_dir = repo.workdir() + ".skl/sessions";
   c->ctx.progress = [json = o.json](const std::string& s) {
     if (!json) note(s);
@@ -252,8 +253,8 @@ int run_accept(const TeachOptions& o) {
     if (o.json) out(format::canonical(format::Json{{"accepted", false}, {"failing", failing_json()}}));
     std::string list;
     for (const auto& f : a->failing) list += "\n  " + f.result + "  " + f.skill + "  " + f.task + "  " + f.instruction + "\n        " + f.reason;
-    report(Error::failed("accept refused: " + std::to_string(a->failing.size()) + " earlier task" + (a->failing.size() == 1 ? "" : "s") +
-                             " fail with this version:" + list,
+    report(Error::failed("accept refused: " + std::to_string(a->failing.size()) + " earlier task" + (a->failing.size() == 1 ? " fails" : "s fail") +
+                             " with this version:" + list,
                          "correct the skill ('skl correct TEXT') or accept anyway with 'skl accept --force' (recorded)"));
     return 1;
   }

@@ -9,6 +9,7 @@
 
 #include "cli/commands.h"
 #include "cli/common.h"
+#include "cli/rollout.h"
 #include "engine/testing.h"
 #include "repo_format/json_io.h"
 
@@ -207,12 +208,7 @@ int run_test(const TestCliOptions& c) {
   if (!repo) return report(repo.error());
   o.artifacts_dir = repo->workdir() + ".skl/artifacts";
   g_workdir = repo->workdir();
-  {
-    // .skl/ holds what a run leaves behind; it must never show up as a change to commit.
-    std::error_code ec;
-    fs::create_directories(repo->workdir() + ".skl", ec);
-    if (!fs::exists(repo->workdir() + ".skl/.gitignore")) std::ofstream(repo->workdir() + ".skl/.gitignore") << "*\n";
-  }
+  ensure_skl_dir(repo->workdir());
   const bool tty = ::isatty(2) == 1;
   if (tty && !c.json)
     o.progress = [](int done, int total, int cached, const std::string&) {

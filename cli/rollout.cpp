@@ -1,6 +1,7 @@
 #include "cli/rollout.h"
 
 #include <filesystem>
+#include <fstream>
 
 #include "cli/common.h"
 #include "repo_format/json_io.h"
@@ -46,6 +47,12 @@ std::string error_text(const runtime::CodeError& e) {
     if (!it->text.empty()) s += "\n      " + it->text;
   }
   return s;
+}
+
+void ensure_skl_dir(const std::string& workdir) {
+  std::error_code ec;
+  fs::create_directories(workdir + ".skl", ec);
+  if (!fs::exists(workdir + ".skl/.gitignore", ec)) std::ofstream(workdir + ".skl/.gitignore") << "*\n";
 }
 
 }  // namespace skl::cli

@@ -243,10 +243,17 @@ std::string examples_for(Repo& repo, const Session& s, const std::string& hint) 
   if (!res) return "";
   auto tasks = list_tasks(repo, s.base_commit);
   if (!tasks) return "";
-  std::vector<prompts::Example> ex;
+  // Ids are random: ties in score are broken by the instruction, so the same library gives the
+  // same prompt (and a recorded session replays).
+  std::vector<std::pair<double, prompts::Example>> hits;
   for (const auto& h : res->tasks)
     for (const auto& t : *tasks)
-      if (t.task.id == h.id) ex.push_back({t.task.instruction, t.task.code});
+      if (t.task.id == h.id) hits.push_back({h.score, {t.task.instruction, t.task.code}});
+  std::stable_sort(hits.begin(), hits.end(), [](const auto& a, const auto& b) {
+    return a.first != b.first ? a.first > b.first : a.second.instruction < b.second.instruction;
+  });
+  std::vector<prompts::Example> ex;
+  for (auto& h : hits) ex.push_back(std::move(h.second));
   return prompts::format_examples(ex);
 }
 
@@ -256,6 +263,7 @@ std::string prior_tasks_text(Repo& repo, const Session& s) {
   if (tasks)
     for (const auto& t : *tasks)
       if (t.task.skill_id == s.skill_id) items.push_back(t.task.instruction + "\n  ```python\n" + t.task.code + "  ```");
+  std::sort(items.begin(), items.end());  // not by id: ids are random, prompts must not be
   return prompts::bullet_list(items);
 }
 

@@ -16,6 +16,6 @@ cmake --build "$build" -j "$jobs" >&2
 
 case "$what" in
   build) echo "built $build/cli/skl" >&2 ;;
-  demo) exec bash scripts/demo.sh "$build/cli/skl" ;;
+  demo) exec "$build/cli/skl" demo ;;
   test) cd "$build" && exec ctest --output-on-failure -j "$jobs" --timeout 900 ;;
 esac
