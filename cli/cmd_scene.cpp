@@ -12,6 +12,7 @@
 
 #include "cli/commands.h"
 #include "cli/common.h"
+#include "engine/teach.h"
 #include "repo_format/json_io.h"
 #include "repo_format/records.h"
 #include "sim/arm.h"
@@ -180,6 +181,27 @@ int run_scene_show(const SceneOptions& o) {
   return 0;
 }
 
+// skl scene save NAME: the open teaching session's current final scene, for later tasks.
+int run_scene_save(const SceneOptions& o) {
+  auto repo = open_repo();
+  if (!repo) return report(repo.error());
+  auto s = engine::load_session(*repo);
+  if (!s) return report(s.error());
+  if (s->turns.empty()) return report(Error::invalid("session " + s->id + " has no turn yet"));
+  const engine::Turn& t = s->turns.back();
+  auto c = engine::save_scene(*repo, o.name, t.current().rollout.final_scene);
+  if (!c) return report(c.error());
+  print_warnings(*repo);
+  if (o.json) {
+    out(format::canonical(format::Json{{"commit", c->commit}, {"subject", c->subject}, {"scene", o.name},
+                                       {"path", format::scene_path(o.name)}, {"session", s->id}, {"turn", t.number}}));
+    return 0;
+  }
+  out("[" + short_oid(c->commit, 7) + "] " + c->subject + "\n");
+  note("the final scene of turn " + std::to_string(t.number) + " of session " + s->id + "; use it with --scene " + o.name);
+  return 0;
+}
+
 int run_scene_render(const SceneOptions& o) {
   auto scene = read_scene(o.file);
   if (!scene) return report(scene.error());
@@ -258,6 +280,13 @@ void setup_scene(CLI::App& app) {
   render->footer(
       "Example:\n"
       "  skl scene new \"3 red blocks, 1 zone\" | skl scene render - --out table.png --view perspective");
+
+  auto sv = std::make_shared<SceneOptions>();
+  auto* save = add_command(*scene, "save", "Save the teaching session's current final scene as scenes/NAME.json (one commit)", sv,
+                           run_scene_save);
+  save->add_option("NAME", sv->name, "The scene's name (letters, digits, '_', '-', '.')")->required();
+  save->add_flag("--json", sv->json, "Print the commit and the path as JSON");
+  save->footer("Example (during a session):\n  skl scene save lined_up && skl teach stack --task \"…\" --scene lined_up");
 }
 
 }  // namespace skl::cli

@@ -117,6 +117,13 @@ equals "$(jq_ 't=d["turns"][-1]; print(len(t["candidates"]), all(c["ok"] for c i
 expect_ok skl pick 2 --json
 equals "$(jq_ 't=d["turns"][-1]; print(t["event"], t["chosen"], "cand-2" in t["candidates"][t["chosen"]-1]["skill_source"])')" "pick 2 True"
 
+# The current final scene, saved for later tasks.
+expect_ok skl scene save lined_up --json
+equals "$(jq_ 'print(d["path"], d["turn"])')" "scenes/lined_up.json $(skl status | grep -c '^  turn ')"
+[ -f scenes/lined_up.json ] || fail "the saved scene is in the working tree"
+expect_rc 2 skl scene save lined_up
+contains "$ERR" "already exists"
+
 # ---- LLM failures leave the session intact ----
 N=$(skl status | grep -c '^  turn ')
 expect_rc 1 skl correct "garbage please"
