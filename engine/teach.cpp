@@ -723,6 +723,96 @@ Result<CommitResult> abandon(Repo& repo, const std::string& note) {
   return out;
 }
 
+Result<RunResult> run_instruction(Repo& repo, TeachContext& ctx, const std::string& instruction, const format::Scene& scene,
+                                  std::uint64_t seed, const std::string& hint_text) {
+  if (instruction.find_first_not_of(" \t\n") == std::string::npos) return Error::invalid("an instruction is needed");
+  RunResult out;
+  out.instruction = instruction;
+  out.hint = hint_text;
+  out.scene = scene;
+  out.seed = seed;
+  SKL_TRY(std::string tip, resolve_commit(repo, ""));
+  SKL_TRY(auto sources, skill_sources(repo, tip));
+  RetrievalQuery q;
+  q.text = instruction;
+  q.hint = hint_text;
+  q.k = 5;
+  SKL_TRY(RetrievalResult found, search(repo, q));
+  // The retrieved skills, and the skills those call (the code may need them too).
+  std::vector<std::string> offered;
+  for (const auto& h : found.skills) offered.push_back(h.text);
+  std::sort(offered.begin(), offered.end());
+  std::vector<std::string> texts;
+  for (const auto& src : sources)
+    if (std::find(offered.begin(), offered.end(), src.name) != offered.end()) texts.push_back(src.source);
+  out.skills_offered = offered;
+  SKL_TRY(auto tasks, list_tasks(repo, tip));
+  std::vector<std::pair<double, prompts::Example>> hits;
+  for (const auto& h : found.tasks)
+    for (const auto& t : tasks)
+      if (t.task.id == h.id) hits.push_back({h.score, {t.task.instruction, t.task.code}});
+  std::stable_sort(hits.begin(), hits.end(), [](const auto& a, const auto& b) {
+    return a.first != b.first ? a.first > b.first : a.second.instruction < b.second.instruction;
+  });
+  std::vector<prompts::Example> ex;
+  for (size_t i = 0; i < hits.size() && i < 3; ++i) ex.push_back(hits[i].second);
+  SKL_TRY(prompts::RenderedPrompt p,
+          prompts::render("actor", {{"skills", prompts::join_sources(texts)}, {"examples", prompts::format_examples(ex)},
+                                    {"scene", scene_text(scene)}, {"hint", hint_text}, {"instruction", instruction}}));
+  SKL_TRY(Generated g, ask_code(ctx, p, 1, 0, ""));
+  out.code = g.candidates.front().task_code.empty() ? g.candidates.front().skill_source : g.candidates.front().task_code;
+  out.model = g.model;
+  out.prompt_sha = g.prompt_sha;
+  out.transcript = g.transcript;
+  for (const auto& c : called_names(out.code))
+    for (const auto& src : sources)
+      if (src.name == c && std::find(out.skills_called.begin(), out.skills_called.end(), c) == out.skills_called.end())
+        out.skills_called.push_back(c);
+  runtime::RolloutRequest rq;
+  rq.scene = scene;
+  rq.task = {"", "task.py", out.code};
+  for (const auto& src : sources) rq.skills.push_back({src.name, format::skill_source_path(src.name), src.source});
+  rq.seed = seed;
+  rq.trajectory = !ctx.pictures_dir.empty();
+  if (ctx.progress) ctx.progress("rolling out…");
+  SKL_TRY(runtime::RolloutResult res, ctx.runtime->run(rq));
+  out.rollout.ok = !res.error;
+  if (res.error) out.rollout.error = error_paragraph(*res.error);
+  out.rollout.initial_scene = res.initial_scene;
+  out.rollout.final_scene = res.final_scene;
+  out.rollout.messages = res.messages;
+  out.rollout.warnings = res.warnings;
+  out.rollout.account = sim::account_lines(sim::account_of(res.initial_scene, res.final_scene), res.initial_scene, res.final_scene);
+  if (!ctx.pictures_dir.empty() && res.trajectory && !res.trajectory->frames.empty()) {
+    std::string dir = ctx.pictures_dir + "/" + format::new_task_id().substr(3, 12);
+    std::error_code ec;
+    fs::create_directories(dir, ec);
+    const auto& f = res.trajectory->frames;
+    if (!ec && sim::write_picture(res.initial_scene, f.front().joints, sim::View::perspective, dir + "/start.png") &&
+        sim::write_picture(res.final_scene, f.back().joints, sim::View::perspective, dir + "/end.png") &&
+        sim::write_animation(res.initial_scene, *res.trajectory, dir + "/rollout.gif"))
+      out.rollout.pictures = {dir + "/start.png", dir + "/end.png", dir + "/rollout.gif"};
+  }
+  return out;
+}
+
+Result<CommitResult> save_run(Repo& repo, const RunResult& run, std::string* task_id) {
+  if (!run.rollout.ok)
+    return Error::failed("the code raised, so it is not saved: " + first_line(run.rollout.error, 200), "run it again, with a --hint");
+  if (run.skills_called.empty())
+    return Error::invalid("the code calls no skill of the library; a task belongs to a skill", "teach one with 'skl teach'");
+  NewTask nt;
+  nt.skill = run.skills_called.front();
+  nt.task.instruction = run.instruction;
+  nt.task.scene = run.scene;
+  nt.task.code = run.code;
+  nt.task.final_scene = run.rollout.final_scene;
+  nt.task.seeds["rollout"] = static_cast<long long>(run.seed);
+  nt.task.provenance = {{"source", "run"}, {"model", run.model}, {"prompt", run.prompt_sha}};
+  nt.message = "Saved from skl run" + (run.hint.empty() ? std::string() : " (hint: " + run.hint + ")") + ".";
+  return add_task(repo, nt, task_id);
+}
+
 Result<CommitResult> save_scene(Repo& repo, const std::string& name, const format::Scene& scene_in) {
   SKL_TRY_STATUS(format::check_scene_name(name));
   RepoImpl& r = repo.impl();

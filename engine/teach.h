@@ -99,6 +99,21 @@ Result<CommitResult> abandon(Repo& repo, const std::string& note);
 // Saves the current turn's final scene as scenes/NAME.json on the branch.
 Result<CommitResult> save_scene(Repo& repo, const std::string& name, const format::Scene& scene);
 
+// skl run: the library used without learning. Retrieves examples and skills for the instruction,
+// asks for flat task code (the actor prompt, one re-ask), rolls it out. Nothing is committed;
+// save_run records a good result as an accepted task of the first skill the code calls.
+struct RunResult {
+  std::string instruction, hint, code, model, prompt_sha;
+  format::Scene scene;
+  std::uint64_t seed = 0;
+  std::vector<std::string> skills_offered, skills_called;
+  TurnRollout rollout;
+  format::Json transcript;
+};
+Result<RunResult> run_instruction(Repo& repo, TeachContext& ctx, const std::string& instruction, const format::Scene& scene,
+                                  std::uint64_t seed, const std::string& hint);
+Result<CommitResult> save_run(Repo& repo, const RunResult& run, std::string* task_id);
+
 // Unified diff of two texts (the code diff against the previous attempt).
 std::string text_diff(const std::string& a, const std::string& b, const std::string& name);
 

@@ -43,6 +43,8 @@ steps = [
   {"match": "Your answer could not be used", "content": "Still no code, sorry."},
   {"match": "The user's correction: slow please", "fault": "delay", "seconds": 60, "content": "late"},
   {"match": "Write the complete function", "contents": [answer(0.01, "cand-1", T3), answer(0.011, "cand-2", T3), answer(0.012, "cand-3", T3)]},
+  # skl run: flat task code with the library (the actor prompt)
+  {"match": "Task: put the green block right of the blue block", "content": "```python\nobjs = get_objects()\nby = {o.color: o for o in objs}\nplace_next_to(by['green'], by['blue'])\n```\n", "repeat": 2},
   # a fifth session, abandoned
   {"match": "Task: put the red block right of the blue block", "content": answer(0.01, "again", T1)},
 ]
@@ -141,10 +143,21 @@ expect_ok skl accept
 expect_ok skl task list
 equals "$(wc -l <<<"$OUT")" "3" "three tasks taught"
 
+# ---- skl run: the library used without learning ----
+snapshot_repo
+expect_ok skl run "put the green block right of the blue block" --scene "$S3" --seed 4 --json
+equals "$(jq_ 'print(d["ok"], d["skills_called"], "place_next_to" in d["skills_offered"])')" "True ['place_next_to'] True"
+contains "$(last_request)" "def place_next_to" "the retrieved skill is in the actor prompt"
+same_repo
+expect_ok skl run "put the green block right of the blue block" --scene "$S3" --seed 4 --save --json
+equals "$(jq_ 'print(d["saved"]["subject"])')" "accept place_next_to: put the green block right of the blue block"
+expect_ok skl task list
+equals "$(wc -l <<<"$OUT")" "4" "the saved run is a fourth task"
+
 # ---- history with plain git ----
 LOG=$(git log --format='%s%n%(trailers:key=Skl-Event,valueonly)' --all)
 for e in propose generate correct back pick accept; do contains "$LOG" "$e" "event $e in git log"; done
-equals "$(git log --format=%s --grep='^Skl-Event: accept' | wc -l | tr -d ' ')" "3" "three accepts"
+equals "$(git log --format=%s --grep='^Skl-Event: accept' | wc -l | tr -d ' ')" "4" "three accepts and a saved run"
 equals "$(git log --merges --format=%s | wc -l | tr -d ' ')" "3" "each accept merges its session"
 TURN=$(git log --all --format=%H --grep="Skl-Session: $SESSION1" --grep="Skl-Turn: 2" --all-match | head -1)
 git show "$TURN:sessions/$SESSION1/turn-002.json" >"$SANDBOX/turn.json" || fail "the turn record is reachable"
