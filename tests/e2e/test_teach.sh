@@ -41,6 +41,7 @@ steps = [
   {"match": "The user's correction: undo that", "content": answer(0.01, "repaired", T3)},
   {"match": "The user's correction: garbage please", "content": "I cannot write code today."},
   {"match": "Your answer could not be used", "content": "Still no code, sorry."},
+  {"match": "The user's correction: timeout please", "fault": "delay", "seconds": 5, "content": "late"},
   {"match": "The user's correction: slow please", "fault": "delay", "seconds": 60, "content": "late"},
   {"match": "Write the complete function", "contents": [answer(0.01, "cand-1", T3), answer(0.011, "cand-2", T3), answer(0.012, "cand-3", T3)]},
   # skl run: flat task code with the library (the actor prompt)
@@ -132,6 +133,10 @@ expect_rc 1 skl correct "garbage please"
 contains "$ERR" "not usable code"
 contains "$(last_request)" "Your answer could not be used" "one re-ask, saying what was wrong"
 equals "$(skl status | grep -c '^  turn ')" "$N" "a failed turn adds nothing"
+# The LLM takes longer than the time limit: a clear error, nothing recorded.
+SKL_LLM_TIMEOUT_SEC=1 expect_rc 3 skl correct "timeout please"
+contains "$ERR" "did not answer within 1 s"
+equals "$(skl status | grep -c '^  turn ')" "$N" "a timed-out turn adds nothing"
 # Killed mid-turn (the LLM is slow): the repository stays valid, the session resumable.
 skl correct "slow please" >/dev/null 2>&1 &
 PID=$!
