@@ -24,6 +24,7 @@
 #include <system_error>
 #include <thread>
 
+#include "engine/repo_impl.h"
 #include "repo_format/json_io.h"
 
 namespace skl::engine {
@@ -128,14 +129,6 @@ std::string reason_for(long status) {
   }
 }
 
-std::string now_iso8601() {
-  std::time_t t = std::time(nullptr);
-  std::tm tm{};
-  gmtime_r(&t, &tm);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
-  return buf;
-}
 
 std::string fingerprint_of(const std::string& endpoint, const Json& body) {
   return format::sha256_hex(endpoint + "\n" + format::canonical(body));
@@ -696,7 +689,7 @@ struct LlmClient::Impl {
                  {"response", x.response},
                  {"usage", usage_json(usage)},
                  {"latency_ms", std::round(x.latency_ms * 10) / 10},
-                 {"recorded", now_iso8601()}};
+                 {"recorded", now_rfc3339()}};
     std::string text = line.dump() + "\n";  // one line, keys sorted (std::map-backed object)
     std::error_code ec;
     bool existed = std::filesystem::exists(config.cassette, ec);

@@ -131,4 +131,8 @@ git_oid build_tree(git_repository* repo, const git_tree* base, const std::vector
 
 std::string now_rfc3339();
 
+// The first non-blank line of `s`, trailing blanks dropped, cut to `max` characters with "...":
+// commit subjects made from the user's words (defined in skills.cpp).
+std::string first_line(const std::string& s, size_t max = 72);
+
 }  // namespace skl::engine

@@ -10,15 +10,6 @@
 namespace skl::engine {
 namespace {
 
-std::string first_line(const std::string& s, size_t max = 72) {
-  size_t start = s.find_first_not_of(" \t\n");
-  if (start == std::string::npos) return {};
-  size_t nl = s.find('\n', start);
-  std::string l = s.substr(start, nl == std::string::npos ? std::string::npos : nl - start);
-  while (!l.empty() && (l.back() == ' ' || l.back() == '\r')) l.pop_back();
-  if (l.size() > max) l = l.substr(0, max - 3) + "...";
-  return l;
-}
 
 std::string subject_for(const std::string& verb, const std::string& name, const std::string& message,
                         const std::string& fallback) {
@@ -56,6 +47,16 @@ Error no_such_skill(const std::string& name) {
 }
 
 }  // namespace
+
+std::string first_line(const std::string& s, size_t max) {
+  size_t start = s.find_first_not_of(" \t\n");
+  if (start == std::string::npos) return {};
+  size_t nl = s.find('\n', start);
+  std::string l = s.substr(start, nl == std::string::npos ? std::string::npos : nl - start);
+  while (!l.empty() && (l.back() == ' ' || l.back() == '\r')) l.pop_back();
+  if (l.size() > max) l = l.substr(0, max - 3) + "...";
+  return l;
+}
 
 Result<SkillRef> parse_skill_ref(std::string_view text) {
   SkillRef r;

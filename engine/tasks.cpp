@@ -8,15 +8,6 @@
 namespace skl::engine {
 namespace {
 
-std::string first_line(const std::string& s, size_t max = 72) {
-  size_t start = s.find_first_not_of(" \t\n");
-  if (start == std::string::npos) return {};
-  size_t nl = s.find('\n', start);
-  std::string l = s.substr(start, nl == std::string::npos ? std::string::npos : nl - start);
-  while (!l.empty() && (l.back() == ' ' || l.back() == '\r')) l.pop_back();
-  if (l.size() > max) l = l.substr(0, max - 3) + "...";
-  return l;
-}
 
 std::vector<TaskEntry> read_tasks(RepoImpl& r, const git_tree* tree, std::vector<std::string>* problems) {
   std::vector<TaskEntry> out;

@@ -22,14 +22,6 @@ namespace {
 namespace fs = std::filesystem;
 using format::Json;
 
-std::string first_line(const std::string& s, size_t max = 72) {
-  size_t start = s.find_first_not_of(" \t\n");
-  if (start == std::string::npos) return {};
-  size_t nl = s.find('\n', start);
-  std::string l = s.substr(start, nl == std::string::npos ? std::string::npos : nl - start);
-  if (l.size() > max) l = l.substr(0, max - 3) + "...";
-  return l;
-}
 
 std::string session_file(const std::string& id) { return "sessions/" + id + "/session.json"; }
 std::string turn_file(const std::string& id, int n) {
@@ -116,6 +108,30 @@ std::string error_paragraph(const runtime::CodeError& e) {
   return s;
 }
 
+// What a rollout did, as a turn (or skl run) shows and records it; pictures into `pic_dir` when
+// given and the trajectory was recorded.
+TurnRollout turn_rollout(const runtime::RolloutResult& res, const std::string& pic_dir) {
+  TurnRollout t;
+  t.ok = !res.error;
+  if (res.error) t.error = error_paragraph(*res.error);
+  t.initial_scene = res.initial_scene;
+  t.final_scene = res.final_scene;
+  t.messages = res.messages;
+  t.warnings = res.warnings;
+  t.account = sim::account_lines(sim::account_of(res.initial_scene, res.final_scene), res.initial_scene, res.final_scene);
+  if (!pic_dir.empty() && res.trajectory && !res.trajectory->frames.empty()) {
+    std::error_code ec;
+    fs::create_directories(pic_dir, ec);
+    const auto& f = res.trajectory->frames;
+    std::string a = pic_dir + "/start.png", b = pic_dir + "/end.png", g = pic_dir + "/rollout.gif";
+    if (!ec && sim::write_picture(res.initial_scene, f.front().joints, sim::View::perspective, a) &&
+        sim::write_picture(res.final_scene, f.back().joints, sim::View::perspective, b) &&
+        sim::write_animation(res.initial_scene, *res.trajectory, g))
+      t.pictures = {a, b, g};
+  }
+  return t;
+}
+
 Result<TurnRollout> roll_out(Repo& repo, TeachContext& ctx, const Session& s, const Candidate& c, const std::string& pic_dir) {
   SKL_TRY(auto sources, skill_sources(repo, s.base_commit));
   runtime::RolloutRequest rq;
@@ -131,27 +147,7 @@ Result<TurnRollout> roll_out(Repo& repo, TeachContext& ctx, const Session& s, co
   rq.seed = s.seed;
   rq.trajectory = !pic_dir.empty();
   SKL_TRY(runtime::RolloutResult res, ctx.runtime->run(rq));
-  TurnRollout t;
-  t.ok = !res.error;
-  if (res.error) t.error = error_paragraph(*res.error);
-  t.initial_scene = res.initial_scene;
-  t.final_scene = res.final_scene;
-  t.messages = res.messages;
-  t.warnings = res.warnings;
-  t.account = sim::account_lines(sim::account_of(res.initial_scene, res.final_scene), res.initial_scene, res.final_scene);
-  if (!pic_dir.empty()) {
-    std::error_code ec;
-    fs::create_directories(pic_dir, ec);
-    if (!ec && res.trajectory && !res.trajectory->frames.empty()) {
-      const auto& f = res.trajectory->frames;
-      std::string a = pic_dir + "/start.png", b = pic_dir + "/end.png", g = pic_dir + "/rollout.gif";
-      if (sim::write_picture(res.initial_scene, f.front().joints, sim::View::perspective, a) &&
-          sim::write_picture(res.final_scene, f.back().joints, sim::View::perspective, b) &&
-          sim::write_animation(res.initial_scene, *res.trajectory, g))
-        t.pictures = {a, b, g};
-    }
-  }
-  return t;
+  return turn_rollout(res, pic_dir);
 }
 
 // ---- the LLM ----
@@ -776,23 +772,7 @@ Result<RunResult> run_instruction(Repo& repo, TeachContext& ctx, const std::stri
   rq.trajectory = !ctx.pictures_dir.empty();
   if (ctx.progress) ctx.progress("rolling out…");
   SKL_TRY(runtime::RolloutResult res, ctx.runtime->run(rq));
-  out.rollout.ok = !res.error;
-  if (res.error) out.rollout.error = error_paragraph(*res.error);
-  out.rollout.initial_scene = res.initial_scene;
-  out.rollout.final_scene = res.final_scene;
-  out.rollout.messages = res.messages;
-  out.rollout.warnings = res.warnings;
-  out.rollout.account = sim::account_lines(sim::account_of(res.initial_scene, res.final_scene), res.initial_scene, res.final_scene);
-  if (!ctx.pictures_dir.empty() && res.trajectory && !res.trajectory->frames.empty()) {
-    std::string dir = ctx.pictures_dir + "/" + format::new_task_id().substr(3, 12);
-    std::error_code ec;
-    fs::create_directories(dir, ec);
-    const auto& f = res.trajectory->frames;
-    if (!ec && sim::write_picture(res.initial_scene, f.front().joints, sim::View::perspective, dir + "/start.png") &&
-        sim::write_picture(res.final_scene, f.back().joints, sim::View::perspective, dir + "/end.png") &&
-        sim::write_animation(res.initial_scene, *res.trajectory, dir + "/rollout.gif"))
-      out.rollout.pictures = {dir + "/start.png", dir + "/end.png", dir + "/rollout.gif"};
-  }
+  out.rollout = turn_rollout(res, ctx.pictures_dir.empty() ? "" : ctx.pictures_dir + "/" + format::new_task_id().substr(3, 12));
   return out;
 }
 
