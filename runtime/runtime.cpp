@@ -5,6 +5,8 @@
 #include <signal.h>
 #include <spawn.h>
 #include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/un.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -16,6 +18,7 @@
 #include <map>
 #include <regex>
 
+#include "repo_format/sha256.h"
 #include "runtime/protocol.h"
 
 
@@ -296,6 +299,131 @@ Runtime::Runtime(Runtime&&) noexcept = default;
 Runtime& Runtime::operator=(Runtime&&) noexcept = default;
 Runtime::~Runtime() = default;
 
+namespace {
+
+// A trimmed environment for skl-runtime: skill code must not see skl's (API keys live there).
+struct RuntimeEnv {
+  std::vector<std::string> strings = {"PATH=/usr/bin:/bin", "LANG=C.UTF-8", "HOME=/nonexistent"};
+  std::vector<char*> ptrs;
+  RuntimeEnv() {
+    for (auto& e : strings) ptrs.push_back(e.data());
+    ptrs.push_back(nullptr);
+  }
+};
+
+std::vector<char*> argv_of(std::vector<std::string>& args) {
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  return argv;
+}
+
+bool daemon_enabled(const RuntimeOptions& opts) {
+  if (opts.daemon) return *opts.daemon;
+  const char* env = std::getenv("SKL_RUNTIME_DAEMON");
+  return !(env && (std::string(env) == "0" || std::string(env) == "no" || std::string(env) == "off"));
+}
+
+double daemon_idle_sec(const RuntimeOptions& opts) {
+  if (opts.idle_sec > 0) return opts.idle_sec;
+  if (const char* env = std::getenv("SKL_RUNTIME_IDLE_SEC"); env && *env) {
+    char* end = nullptr;
+    double v = std::strtod(env, &end);
+    if (end && *end == '\0' && v > 0 && v <= 7 * 24 * 3600) return v;
+  }
+  return 600;
+}
+
+// The persistent runtime's socket for this skl-runtime: its identity (path, inode, size, mtime)
+// and that of Debian's Python packages are in the name, so a rebuilt runtime or an upgraded numpy
+// gets a daemon of its own and the old one idles out. The directory is the user's alone, checked.
+std::optional<std::string> daemon_socket(const std::string& exe) {
+  struct stat st{}, pk{};
+  std::error_code ec;
+  auto real = std::filesystem::canonical(exe, ec);
+  if (ec || ::stat(real.c_str(), &st) != 0) return std::nullopt;
+  ::stat("/usr/lib/python3/dist-packages", &pk);
+  std::string key = real.string() + '\n' + std::to_string(st.st_dev) + ':' + std::to_string(st.st_ino) + ':' +
+                    std::to_string(st.st_size) + ':' + std::to_string(st.st_mtim.tv_sec) + '.' +
+                    std::to_string(st.st_mtim.tv_nsec) + '\n' + std::to_string(pk.st_mtim.tv_sec) + '.' +
+                    std::to_string(pk.st_mtim.tv_nsec);
+  std::string dir;
+  if (const char* xdg = std::getenv("XDG_RUNTIME_DIR"); xdg && *xdg == '/') dir = std::string(xdg) + "/skl";
+  else dir = "/tmp/skl-" + std::to_string(::getuid());
+  if (::mkdir(dir.c_str(), 0700) != 0 && errno != EEXIST) return std::nullopt;
+  struct stat ds{};
+  if (::lstat(dir.c_str(), &ds) != 0 || !S_ISDIR(ds.st_mode) || ds.st_uid != ::getuid() || (ds.st_mode & 077))
+    return std::nullopt;  // someone else's, or open to others: no daemon rather than a shared one
+  std::string path = dir + "/runtime-" + format::sha256_hex(key).substr(0, 16) + ".sock";
+  if (path.size() >= sizeof(sockaddr_un::sun_path)) return std::nullopt;
+  return path;
+}
+
+int connect_unix(const std::string& path) {
+  int fd = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  if (fd < 0) return -1;
+  sockaddr_un addr{};
+  addr.sun_family = AF_UNIX;
+  std::memcpy(addr.sun_path, path.c_str(), path.size() + 1);
+  if (::connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) == 0) return fd;
+  ::close(fd);
+  return -1;
+}
+
+// Starts `skl-runtime --serve`, which returns once its socket is bound (or one is already running).
+bool spawn_daemon(const std::string& exe, const std::string& path, double idle_sec) {
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, 0, "/dev/null", O_RDONLY, 0);
+  posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
+  posix_spawn_file_actions_addopen(&fa, 2, "/dev/null", O_WRONLY, 0);
+  std::vector<std::string> args = {exe, "--serve", path, "--idle", std::to_string(idle_sec)};
+  auto argv = argv_of(args);
+  RuntimeEnv env;
+  pid_t pid = -1;
+  int rc = posix_spawn(&pid, exe.c_str(), &fa, nullptr, argv.data(), env.ptrs.data());
+  posix_spawn_file_actions_destroy(&fa);
+  if (rc != 0) return false;
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  return WIFEXITED(status) && WEXITSTATUS(status) == 0;
+}
+
+}  // namespace
+
+// A connection to the persistent runtime, started first when none runs. Any failure on the way
+// (no private directory, the daemon cannot start or dies) returns nothing: the caller then starts
+// a runtime of its own, which reports the real problem if there is one.
+std::unique_ptr<Runtime::Impl> Runtime::connect_daemon(const std::string& exe, const std::string& scratch,
+                                                       double idle_sec) {
+  auto path = daemon_socket(exe);
+  if (!path) return nullptr;
+  int fd = connect_unix(*path);
+  bool started = false;
+  if (fd < 0) {
+    if (!spawn_daemon(exe, *path, idle_sec)) return nullptr;
+    started = true;
+    // Bound when spawn_daemon returns, unless another skl's daemon holds the lock and is binding.
+    for (int i = 0; fd < 0 && i < 100; ++i) {
+      fd = connect_unix(*path);
+      if (fd < 0) ::usleep(20000);
+    }
+    if (fd < 0) return nullptr;
+  }
+  auto impl = std::make_unique<Impl>();
+  impl->sock = fd;
+  if (!proto::send_message(fd, Json({{"op", "hello"}, {"scratch", scratch}}).dump())) return nullptr;
+  pollfd p{fd, POLLIN, 0};
+  if (::poll(&p, 1, 120000) <= 0) return nullptr;
+  auto ready = impl->receive();
+  if (!ready || !ready->value("ready", false)) return nullptr;
+  impl->info = *ready;
+  impl->info["daemon"]["socket"] = *path;
+  impl->info["daemon"]["started"] = started;
+  return impl;
+}
+
 Result<Runtime> Runtime::start(const RuntimeOptions& opts) {
   std::string exe = opts.executable.empty() ? find_runtime_executable() : opts.executable;
   if (::access(exe.c_str(), X_OK) != 0)
@@ -306,6 +434,12 @@ Result<Runtime> Runtime::start(const RuntimeOptions& opts) {
     const char* tmp = std::getenv("TMPDIR");
     scratch = tmp && *tmp ? tmp : "/tmp";
   }
+  if (daemon_enabled(opts)) {
+    std::error_code ec;
+    auto abs = std::filesystem::absolute(scratch, ec);
+    if (!ec)
+      if (auto impl = connect_daemon(exe, abs.string(), daemon_idle_sec(opts))) return Runtime(std::move(impl));
+  }
   int sv[2];
   if (::socketpair(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0, sv) != 0)
     return env_error(std::string("socketpair: ") + std::strerror(errno));
@@ -315,16 +449,10 @@ Result<Runtime> Runtime::start(const RuntimeOptions& opts) {
   posix_spawn_file_actions_addopen(&fa, 0, "/dev/null", O_RDONLY, 0);
   posix_spawn_file_actions_addopen(&fa, 1, "/dev/null", O_WRONLY, 0);
   std::vector<std::string> args = {exe, "--fd", "3", "--scratch", scratch};
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
+  auto argv = argv_of(args);
   auto impl = std::make_unique<Impl>();
-  // A trimmed environment: skill code must not see skl's (API keys live there).
-  std::vector<std::string> env_strings = {"PATH=/usr/bin:/bin", "LANG=C.UTF-8", "HOME=/nonexistent"};
-  std::vector<char*> env;
-  for (auto& e : env_strings) env.push_back(e.data());
-  env.push_back(nullptr);
-  int rc = posix_spawn(&impl->pid, exe.c_str(), &fa, nullptr, argv.data(), env.data());
+  RuntimeEnv env;
+  int rc = posix_spawn(&impl->pid, exe.c_str(), &fa, nullptr, argv.data(), env.ptrs.data());
   posix_spawn_file_actions_destroy(&fa);
   ::close(sv[1]);
   if (rc != 0) {

@@ -78,6 +78,10 @@ struct RolloutResult {
 struct RuntimeOptions {
   std::string executable;  // skl-runtime; empty: find_runtime_executable()
   std::string scratch_parent;  // where per-rollout scratch directories go; empty: $TMPDIR or /tmp
+  // Use (and start when none runs) the persistent runtime, which stays after this process exits
+  // and saves the next one the interpreter's start. Unset: on unless SKL_RUNTIME_DAEMON=0.
+  std::optional<bool> daemon;
+  double idle_sec = 0;  // the persistent runtime exits after this long unused; 0: SKL_RUNTIME_IDLE_SEC or 600
 };
 
 // skl-runtime next to the running executable (build tree and install), or $SKL_RUNTIME.
@@ -108,11 +112,14 @@ class Runtime {
   // "calls", "check". Returns the helper's JSON object.
   Result<format::Json> parse(const std::string& what, const std::string& code, const std::string& arg = "");
 
-  const format::Json& info() const;  // python version, landlock ABI, preloaded modules
+  // python version, landlock ABI, preloaded modules; with the persistent runtime also
+  // daemon: {pid, socket, started (this call started it)}.
+  const format::Json& info() const;
 
  private:
   struct Impl;
   explicit Runtime(std::unique_ptr<Impl> impl);
+  static std::unique_ptr<Impl> connect_daemon(const std::string& exe, const std::string& scratch, double idle_sec);
   std::unique_ptr<Impl> m_impl;
 };
 

@@ -9,10 +9,13 @@
 #include <poll.h>
 #include <pybind11/embed.h>
 #include <signal.h>
+#include <sys/file.h>
 #include <sys/prctl.h>
 #include <sys/resource.h>
+#include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/syscall.h>
+#include <sys/un.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -602,20 +605,134 @@ class Zygote {
 }  // namespace
 }  // namespace skl::runtime
 
+namespace skl::runtime {
+namespace {
+
+// ---- The persistent zygote (--serve) ------------------------------------------------------------
+// A runtime that outlives the skl that started it, so the next skl does not pay for the
+// interpreter, numpy and scipy again (docs/ARCHITECTURE.md, "The persistent runtime"). It listens
+// on a Unix socket in a directory only its user can enter; each connection gets a fork of the
+// imported interpreter that serves it exactly as a zygote started with --fd serves skl.
+
+struct ServeSetup {
+  int listen_fd = -1, lock_fd = -1;
+  std::string path;
+};
+
+// Takes the socket's lock and binds it, then detaches: the process skl started exits (0 when the
+// socket is bound, by this daemon or by one already running) and the daemon goes on in a new
+// session with no terminal and none of skl's descriptors. Returns only in the daemon.
+std::optional<ServeSetup> bind_and_detach(const std::string& path) {
+  ServeSetup s;
+  s.path = path;
+  s.lock_fd = ::open((path + ".lock").c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0600);
+  if (s.lock_fd < 0) std::_Exit(1);
+  if (::flock(s.lock_fd, LOCK_EX | LOCK_NB) != 0) std::_Exit(errno == EWOULDBLOCK ? 0 : 1);  // one runs
+  // Ours now: a socket file left by a daemon that was killed is stale.
+  ::unlink(path.c_str());
+  s.listen_fd = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  sockaddr_un addr{};
+  addr.sun_family = AF_UNIX;
+  if (s.listen_fd < 0 || path.size() >= sizeof addr.sun_path) std::_Exit(1);
+  std::memcpy(addr.sun_path, path.c_str(), path.size() + 1);
+  mode_t old = ::umask(0077);
+  int rc = ::bind(s.listen_fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr);
+  ::umask(old);
+  if (rc != 0 || ::listen(s.listen_fd, 64) != 0) std::_Exit(1);
+  pid_t pid = ::fork();
+  if (pid < 0) std::_Exit(1);
+  if (pid > 0) std::_Exit(0);  // bound: clients may connect (they wait in the backlog)
+  ::setsid();
+  int devnull = ::open("/dev/null", O_RDWR);
+  if (devnull < 0) std::_Exit(1);
+  ::dup2(devnull, 0), ::dup2(devnull, 1), ::dup2(devnull, 2);
+  // Nothing of skl's may stay open here (a pipe of a test harness would wait for this process).
+  int keep_lo = std::min(s.lock_fd, s.listen_fd), keep_hi = std::max(s.lock_fd, s.listen_fd);
+  ::syscall(SYS_close_range, 3u, static_cast<unsigned>(keep_lo - 1), 0u);
+  ::syscall(SYS_close_range, static_cast<unsigned>(keep_lo + 1), static_cast<unsigned>(keep_hi - 1), 0u);
+  ::syscall(SYS_close_range, static_cast<unsigned>(keep_hi + 1), ~0u, 0u);
+  return s;
+}
+
+// In a connection's own process: the client says where scratch directories go, gets the ready
+// message, and is served until it shuts down or disconnects.
+[[noreturn]] void serve_connection(int conn, sandbox::Prepared prepared, Json ready) {
+  ::signal(SIGCHLD, SIG_DFL);
+  pollfd p{conn, POLLIN, 0};
+  std::string text;
+  if (::poll(&p, 1, 10000) <= 0 || !proto::recv_message(conn, text)) std::_Exit(0);
+  Json hello = Json::parse(text, nullptr, false);
+  std::string scratch = hello.is_object() ? hello.value("scratch", "") : "";
+  if (hello.is_discarded() || hello.value("op", "") != "hello" || scratch.empty() || scratch[0] != '/') {
+    proto::send_message(conn, Json({{"ready", false}, {"error", "bad hello"}}).dump());
+    std::_Exit(0);
+  }
+  ready["daemon"] = {{"pid", ::getppid()}};
+  if (!proto::send_message(conn, ready.dump())) std::_Exit(0);
+  Zygote(conn, std::move(prepared), scratch).loop();
+  std::_Exit(0);
+}
+
+// The daemon: one process per connection, forked from the imported interpreter; exits after
+// idle_sec with no connection (and removes its socket first).
+[[noreturn]] void serve(const ServeSetup& s, const sandbox::Prepared& prepared, const Json& ready, double idle_sec) {
+  using Clock = std::chrono::steady_clock;
+  auto last = Clock::now();
+  int live = 0;
+  for (;;) {
+    while (::waitpid(-1, nullptr, WNOHANG) > 0) --live, last = Clock::now();
+    if (live <= 0 && std::chrono::duration<double>(Clock::now() - last).count() >= idle_sec) {
+      ::unlink(s.path.c_str());
+      std::_Exit(0);
+    }
+    pollfd p{s.listen_fd, POLLIN, 0};
+    if (::poll(&p, 1, 1000) <= 0) continue;
+    int conn = ::accept4(s.listen_fd, nullptr, nullptr, SOCK_CLOEXEC);
+    if (conn < 0) continue;
+    ucred cred{};
+    socklen_t len = sizeof cred;
+    if (::getsockopt(conn, SOL_SOCKET, SO_PEERCRED, &cred, &len) != 0 || cred.uid != ::getuid()) {
+      ::close(conn);  // the directory is private; this is the second fence
+      continue;
+    }
+    std::fflush(nullptr);
+    PyOS_BeforeFork();
+    pid_t pid = ::fork();
+    if (pid == 0) {
+      PyOS_AfterFork_Child();
+      ::close(s.listen_fd), ::close(s.lock_fd);
+      serve_connection(conn, prepared, ready);
+    }
+    PyOS_AfterFork_Parent();
+    ::close(conn);
+    if (pid > 0) ++live;
+    last = Clock::now();
+  }
+}
+
+}  // namespace
+}  // namespace skl::runtime
+
 int main(int argc, char** argv) {
   using namespace skl::runtime;
   int sock = -1;
-  std::string scratch_parent = "/tmp";
+  std::string scratch_parent = "/tmp", serve_path;
+  double idle_sec = 600;
   for (int i = 1; i + 1 < argc; i += 2) {
     std::string a = argv[i];
     if (a == "--fd") sock = std::atoi(argv[i + 1]);
     else if (a == "--scratch") scratch_parent = argv[i + 1];
+    else if (a == "--serve") serve_path = argv[i + 1];
+    else if (a == "--idle") idle_sec = std::atof(argv[i + 1]);
   }
-  if (sock < 0) {
-    std::fprintf(stderr, "usage: skl-runtime --fd N [--scratch DIR]\n  started by skl; not meant to be run by hand\n");
+  if (sock < 0 && serve_path.empty()) {
+    std::fprintf(stderr, "usage: skl-runtime --fd N [--scratch DIR] | --serve SOCKET [--idle SEC]\n"
+                         "  started by skl; not meant to be run by hand\n");
     return 2;
   }
-  ::prctl(PR_SET_PDEATHSIG, SIGKILL);
+  std::optional<ServeSetup> served;
+  if (!serve_path.empty()) served = bind_and_detach(serve_path);
+  else ::prctl(PR_SET_PDEATHSIG, SIGKILL);
   ::signal(SIGPIPE, SIG_IGN);
   // Reference BLAS starts no threads; OpenBLAS or OpenMP would, and a thread busy at fork hangs.
   ::setenv("OPENBLAS_NUM_THREADS", "1", 1);
@@ -647,10 +764,12 @@ int main(int argc, char** argv) {
     gc.attr("freeze")();
     sandbox::Prepared prepared;
     if (auto err = sandbox::prepare(prepared); !err.empty()) {
+      if (served) std::_Exit(1);  // its clients see the connection close and start a runtime of their own
       proto::send_message(sock, Json({{"ready", false}, {"error", "cannot prepare the sandbox: " + err}}).dump());
       return 1;
     }
     if (prepared.landlock_abi < 1) {
+      if (served) std::_Exit(1);
       proto::send_message(sock, Json({{"ready", false}, {"error", "the kernel has no Landlock: skl cannot confine skill code"}}).dump());
       return 1;
     }
@@ -659,9 +778,11 @@ int main(int argc, char** argv) {
              {"numpy", py::module_::import("numpy").attr("__version__").cast<std::string>()},
              {"landlock_abi", prepared.landlock_abi},
              {"modules", loaded}};
+    if (served) serve(*served, prepared, ready, idle_sec);
     if (!proto::send_message(sock, ready.dump())) return 1;
     Zygote(sock, std::move(prepared), scratch_parent).loop();
   } catch (py::error_already_set& e) {
+    if (served) std::_Exit(1);
     proto::send_message(sock, Json({{"ready", false}, {"error", std::string("Python failed to start: ") + e.what()}}).dump());
     return 1;
   }

@@ -9,7 +9,8 @@ if(SKL_UNIT_TESTS)
   target_compile_definitions(skl_unit_tests PRIVATE SKL_BINARY="$<TARGET_FILE:skl>"
                              SKL_RUNTIME_BINARY="$<TARGET_FILE:skl-runtime>")
   add_dependencies(skl_unit_tests skl skl-runtime)
-  gtest_discover_tests(skl_unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+  # The persistent runtime the tests start idles out a minute after the suite, not ten.
+  gtest_discover_tests(skl_unit_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 ENVIRONMENT SKL_RUNTIME_IDLE_SEC=60)
 endif()
 
 # End-to-end tests: the real skl binary on real repositories in temp directories.
@@ -20,6 +21,6 @@ foreach(t ${SKL_E2E_TESTS})
   get_filename_component(name ${t} NAME_WE)
   add_test(NAME e2e.${name} COMMAND bash ${t})
   set_tests_properties(e2e.${name} PROPERTIES
-    ENVIRONMENT "SKL=$<TARGET_FILE:skl>;SKL_SOURCE_DIR=${PROJECT_SOURCE_DIR};TMPDIR=${CMAKE_BINARY_DIR}/e2e-tmp"
+    ENVIRONMENT "SKL=$<TARGET_FILE:skl>;SKL_SOURCE_DIR=${PROJECT_SOURCE_DIR};TMPDIR=${CMAKE_BINARY_DIR}/e2e-tmp;SKL_RUNTIME_IDLE_SEC=60"
     TIMEOUT 900)
 endforeach()

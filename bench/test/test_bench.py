@@ -87,9 +87,10 @@ def build_library(skl, root, n):
     return repo
 
 
-def timed_test(skl, repo, args):
+def timed_test(skl, repo, args, env=None):
     t0 = time.monotonic()
-    p = sh(skl, ["test", "--json"] + args, repo, check=False)
+    p = subprocess.run([skl, "test", "--json"] + args, cwd=repo, capture_output=True, text=True,
+                       env=dict(os.environ, **(env or {})))
     wall = time.monotonic() - t0
     if p.returncode not in (0, 1):
         sys.exit(f"skl test failed ({p.returncode}):\n{p.stderr}")
@@ -110,25 +111,36 @@ def main():
     root = tempfile.mkdtemp(prefix="skl-test-bench.")
     try:
         repo = build_library(skl, root, a.tasks)
-        cold, warm, ideal, start = [], [], [], []
+        cold, warm, ideal, start, own, own_ideal, own_start = [], [], [], [], [], [], []
         for r in range(a.runs):
+            # The default: the persistent runtime (left running by the `skl task add`s above).
             wall, d = timed_test(skl, repo, ["--no-cache", "--jobs", str(a.jobs)])
             assert d["rollouts"] == a.tasks and d["cached"] == 0, "the cold run must run every rollout"
-            rollouts_s = sum(t["rollout_ms"] for t in d["tasks"]) / 1000
             cold.append(wall)
             start.append(d["runtime_start_ms"] / 1000)
-            ideal.append(rollouts_s / d["jobs"])
+            ideal.append(sum(t["rollout_ms"] for t in d["tasks"]) / 1000 / d["jobs"])
+            # The same with a runtime of its own, as the first skl command after the persistent
+            # runtime idled out (or with SKL_RUNTIME_DAEMON=0) pays for it.
+            wall_o, do = timed_test(skl, repo, ["--no-cache", "--jobs", str(a.jobs)], {"SKL_RUNTIME_DAEMON": "0"})
+            assert do["rollouts"] == a.tasks, "the cold run must run every rollout"
+            own.append(wall_o)
+            own_start.append(do["runtime_start_ms"] / 1000)
+            own_ideal.append(sum(t["rollout_ms"] for t in do["tasks"]) / 1000 / do["jobs"])
             wall_w, dw = timed_test(skl, repo, ["--jobs", str(a.jobs)])
             assert dw["rollouts"] == 0 and dw["cached"] == a.tasks, "the warm run must answer from the cache"
             warm.append(wall_w)
-            print(f"round {r + 1}: cold {wall:.2f} s, ideal {ideal[-1]:.2f} s, warm {wall_w:.3f} s; "
+            print(f"round {r + 1}: cold {wall:.2f} s, ideal {ideal[-1]:.2f} s, own runtime {wall_o:.2f} s "
+                  f"(ideal {own_ideal[-1]:.2f} s), warm {wall_w:.3f} s; "
                   f"{d['summary']['passed']} passed", file=sys.stderr)
         c, i, w, s = statistics.median(cold), statistics.median(ideal), statistics.median(warm), statistics.median(start)
         print(f"skl test, {a.tasks} tasks, {a.jobs} jobs, median of {a.runs} rounds")
         print(f"  cold run (every rollout):           {c:7.2f} s")
         print(f"  sum of rollouts / jobs (same run):  {i:7.2f} s")
         print(f"  cold / ideal:                       {c / i:7.2f}   (target <= 1.15)")
-        print(f"  of the cold run, starting skl-runtime (once): {s:5.2f} s; cold without it / ideal: {(c - s) / i:.2f}")
+        print(f"  of the cold run, connecting to the persistent runtime: {s:5.3f} s")
+        o, oi, os_ = statistics.median(own), statistics.median(own_ideal), statistics.median(own_start)
+        print(f"  cold run, runtime of its own (SKL_RUNTIME_DAEMON=0): {o:5.2f} s = {o / oi:.2f} x its ideal "
+              f"{oi:.2f} s; of it, starting skl-runtime: {os_:.2f} s")
         print(f"  warm run (every result cached):     {w:7.3f} s   (target <= 1 s)")
     finally:
         shutil.rmtree(root, ignore_errors=True)

@@ -11,8 +11,15 @@
 
 namespace skl::testing {
 
+// The options tests start their runtimes with: the runtime of this build.
+inline runtime::RuntimeOptions test_runtime_options() {
+  runtime::RuntimeOptions o;
+  o.executable = SKL_RUNTIME_BINARY;
+  return o;
+}
+
 inline runtime::Runtime& shared_runtime() {
-  static auto rt = runtime::Runtime::start({SKL_RUNTIME_BINARY, ""});
+  static auto rt = runtime::Runtime::start(test_runtime_options());
   if (!rt) {
     ADD_FAILURE() << "cannot start skl-runtime: " << rt.error().message;
     std::abort();

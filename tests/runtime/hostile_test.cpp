@@ -364,7 +364,7 @@ TEST(Hostile, AThreadBombEndsWithinItsLimit) {
 
 TEST(Hostile, SignalsCannotReachTheRuntimeOrSkl) {
   // A runtime of its own: if the kill worked, only this test would lose its runtime.
-  auto rt = runtime::Runtime::start({SKL_RUNTIME_BINARY, ""});
+  auto rt = runtime::Runtime::start(test_runtime_options());
   ASSERT_TRUE(rt) << rt.error().message;
   runtime::RolloutRequest rq;
   rq.scene = two_blocks();
