@@ -414,8 +414,10 @@ std::unique_ptr<Runtime::Impl> Runtime::connect_daemon(const std::string& exe, c
   auto impl = std::make_unique<Impl>();
   impl->sock = fd;
   if (!proto::send_message(fd, Json({{"op", "hello"}, {"scratch", scratch}}).dump())) return nullptr;
+  // A running daemon answers at once (it only forks); one just started first imports numpy and
+  // scipy. A daemon that does not answer in time (stopped, overloaded) is given up on.
   pollfd p{fd, POLLIN, 0};
-  if (::poll(&p, 1, 120000) <= 0) return nullptr;
+  if (::poll(&p, 1, started ? 120000 : 10000) <= 0) return nullptr;
   auto ready = impl->receive();
   if (!ready || !ready->value("ready", false)) return nullptr;
   impl->info = *ready;
