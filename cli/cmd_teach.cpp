@@ -1,12 +1,17 @@
 // skl teach SKILL --task TEXT --scene SCENE and the turns of a session: correct, retry, hint,
 // rerun, back, pick, accept, abandon (SPEC §8). In a terminal teach runs an interactive loop;
 // every choice is also a subcommand acting on the current session.
+#include <poll.h>
+#include <termios.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <csignal>
 #include <cstdio>
 #include <iostream>
+#include <iterator>
 
+#include "cli/choice.h"
 #include "cli/commands.h"
 #include "cli/common.h"
 #include "cli/rollout.h"
@@ -177,33 +182,147 @@ int run_teach(const TeachOptions& o) {
   return 0;
 }
 
+// ---- the interactive loop's input ----
+
+// Non-canonical input for single-key choices: no line editing, no echo. The terminal's settings
+// are put back by the destructor (every return, every exception) and, should a signal end skl
+// while a key is awaited (Ctrl-C keeps working), by a handler that restores them first and then
+// lets the signal take its default course.
+struct termios g_saved_termios;
+volatile std::sig_atomic_t g_saved_fd = -1;
+constexpr int k_fatal_signals[] = {SIGINT, SIGTERM, SIGHUP, SIGQUIT};
+
+extern "C" void restore_terminal_and_reraise(int sig) {
+  if (g_saved_fd >= 0) ::tcsetattr(g_saved_fd, TCSANOW, &g_saved_termios);
+  std::signal(sig, SIG_DFL);
+  std::raise(sig);
+}
+
+class KeyMode {
+ public:
+  explicit KeyMode(int fd) : m_fd(fd) {
+    if (::tcgetattr(fd, &g_saved_termios) != 0) return;
+    struct sigaction sa {};
+    sa.sa_handler = restore_terminal_and_reraise;
+    sigemptyset(&sa.sa_mask);
+    for (size_t i = 0; i < std::size(k_fatal_signals); ++i) ::sigaction(k_fatal_signals[i], &sa, &m_old[i]);
+    g_saved_fd = fd;
+    struct termios raw = g_saved_termios;
+    raw.c_lflag &= static_cast<tcflag_t>(~(ICANON | ECHO));
+    raw.c_cc[VMIN] = 1;
+    raw.c_cc[VTIME] = 0;
+    m_on = ::tcsetattr(fd, TCSANOW, &raw) == 0;
+    if (!m_on) restore();
+  }
+  ~KeyMode() { restore(); }
+  KeyMode(const KeyMode&) = delete;
+  KeyMode& operator=(const KeyMode&) = delete;
+  bool on() const { return m_on; }
+
+ private:
+  void restore() {
+    if (g_saved_fd < 0) return;
+    ::tcsetattr(m_fd, TCSANOW, &g_saved_termios);
+    g_saved_fd = -1;
+    for (size_t i = 0; i < std::size(k_fatal_signals); ++i) ::sigaction(k_fatal_signals[i], &m_old[i], nullptr);
+  }
+  int m_fd;
+  bool m_on = false;
+  struct sigaction m_old[std::size(k_fatal_signals)] {};
+};
+
+// One byte from fd; -1 at end of input.
+int read_byte(int fd) {
+  for (;;) {
+    unsigned char ch = 0;
+    ssize_t n = ::read(fd, &ch, 1);
+    if (n == 1) return ch;
+    if (n < 0 && errno == EINTR) continue;
+    return -1;
+  }
+}
+
+// The rest of an escape sequence (an arrow key sends ESC [ A): whatever is already waiting.
+void drain_pending(int fd) {
+  struct pollfd p {fd, POLLIN, 0};
+  while (::poll(&p, 1, 20) == 1 && (p.revents & POLLIN)) {
+    unsigned char buf[16];
+    if (::read(fd, buf, sizeof buf) <= 0) break;
+  }
+}
+
+bool stdin_is_terminal() {
+  struct termios t;
+  return ::isatty(0) && ::tcgetattr(0, &t) == 0;
+}
+
+// The next choice: one key on a terminal (non-canonical, restored before returning), else one
+// line as before ("c leave a 1 cm gap"). A choice that needs words or a number asks for them on
+// a line of their own.
+LineChoice read_choice() {
+  if (!stdin_is_terminal()) {
+    std::fprintf(stderr, "%s > ", choices_line());
+    std::fflush(stderr);
+    std::string line;
+    if (!std::getline(std::cin, line)) return {Choice::quit, ""};
+    return choice_for_line(line);
+  }
+  for (;;) {
+    std::fprintf(stderr, "%s > ", choices_line());
+    std::fflush(stderr);
+    int key;
+    {
+      KeyMode raw(0);
+      key = read_byte(0);
+      if (key == 27) drain_pending(0);
+    }
+    Choice ch = choice_for_key(key);
+    std::fprintf(stderr, "%s\n", key >= 32 && key < 127 ? std::string(1, static_cast<char>(key)).c_str() : "");
+    if (ch == Choice::none) continue;
+    if (ch == Choice::help) {
+      std::fputs(choices_help(), stderr);
+      continue;
+    }
+    if (ch == Choice::unknown) {
+      std::fprintf(stderr, "no choice for that key ('?' lists them)\n");
+      continue;
+    }
+    return {ch, "", true};
+  }
+}
+
+// The words or the number a choice needs, read as a line (canonical mode, with echo and editing).
+std::string read_arg(const LineChoice& lc) {
+  ChoiceArg kind = arg_of(lc.choice);
+  // A line such as "x" gives no reason; only a key asks for one.
+  if (!lc.arg.empty() || kind == ChoiceArg::none || (kind == ChoiceArg::optional_text && !lc.key)) return lc.arg;
+  std::fprintf(stderr, "%s: ", arg_prompt(lc.choice));
+  std::fflush(stderr);
+  std::string a;
+  if (!std::getline(std::cin, a)) return "";
+  a.erase(0, a.find_first_not_of(" \t"));
+  return a;
+}
+
 int interactive(engine::Repo& repo, Context& c, engine::Session s) {
   for (;;) {
     out(turn_text(repo, s));
-    std::fprintf(stderr, "[a]ccept  [c]orrect  [r]etry  [h]int  [b]ack N  [p]ick K  [R]erun  [x] abandon  [q]uit (keep the session) > ");
-    std::fflush(stderr);
-    std::string line;
-    if (!std::getline(std::cin, line) || line == "q") {
+    LineChoice lc;
+    do lc = read_choice();
+    while (lc.choice == Choice::none);
+    if (lc.choice == Choice::quit) {
       note("session " + s.id + " stays open; continue with 'skl correct', 'skl accept' …");
       return 0;
     }
-    auto arg = [&](size_t n) {
-      std::string a = line.size() > n ? line.substr(n) : "";
-      a.erase(0, a.find_first_not_of(' '));
-      return a;
-    };
-    auto ask = [&](const char* what) {
-      std::string a = arg(1);
-      if (a.empty()) {
-        std::fprintf(stderr, "%s: ", what);
-        std::getline(std::cin, a);
-      }
-      return a;
-    };
-    Result<engine::Session> next = Error::invalid("unknown choice '" + line + "'");
-    if (line.empty()) continue;
-    switch (line[0]) {
-      case 'a': {
+    if (lc.choice == Choice::unknown || lc.choice == Choice::help) {
+      if (lc.choice == Choice::help) std::fputs(choices_help(), stderr);
+      else warn("unknown choice; the keys are a c r h b p R x q");
+      continue;
+    }
+    std::string arg = read_arg(lc);
+    Result<engine::Session> next = Error::invalid("unknown choice");
+    switch (lc.choice) {
+      case Choice::accept: {
         auto a = engine::accept(repo, c.ctx, false);
         if (!a) {
           report(a.error());
@@ -217,14 +336,14 @@ int interactive(engine::Repo& repo, Context& c, engine::Session s) {
         out("[" + short_oid(a->commit.commit, 7) + "] " + a->commit.subject + "\n");
         return 0;
       }
-      case 'c': next = engine::correct(repo, c.ctx, ask("correction")); break;
-      case 'r': next = engine::retry(repo, c.ctx); break;
-      case 'h': next = engine::hint(repo, c.ctx, ask("hint")); break;
-      case 'R': next = engine::rerun(repo, c.ctx); break;
-      case 'b': next = engine::back(repo, c.ctx, std::atoi(ask("turn").c_str())); break;
-      case 'p': next = engine::pick(repo, c.ctx, std::atoi(ask("candidate").c_str())); break;
-      case 'x': {
-        auto a = engine::abandon(repo, arg(1));
+      case Choice::correct: next = engine::correct(repo, c.ctx, arg); break;
+      case Choice::retry: next = engine::retry(repo, c.ctx); break;
+      case Choice::hint: next = engine::hint(repo, c.ctx, arg); break;
+      case Choice::rerun: next = engine::rerun(repo, c.ctx); break;
+      case Choice::back: next = engine::back(repo, c.ctx, std::atoi(arg.c_str())); break;
+      case Choice::pick: next = engine::pick(repo, c.ctx, std::atoi(arg.c_str())); break;
+      case Choice::abandon: {
+        auto a = engine::abandon(repo, arg);
         if (!a) report(a.error());
         else out("[" + short_oid(a->commit, 7) + "] " + a->subject + "\n");
         return a ? 0 : 1;

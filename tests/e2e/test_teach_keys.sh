@@ -1,0 +1,122 @@
+# skl teach's interactive loop in a terminal (a pty, driven with Python's pty module): one key
+# chooses without Enter, words are still read as a line, '?' and unknown keys, 'q' leaves the
+# session open (so does Ctrl-D), and the terminal's settings are back as they were after a normal
+# end and after SIGINT at the prompt.
+source "$(dirname "$0")/lib.sh"
+export XDG_CONFIG_HOME="$SANDBOX/xdg"
+unset SKL_LLM_MODEL SKL_LLM_BASE_URL SKL_LLM_API_KEY OPENAI_API_KEY SKL_EMBED_MODEL SKL_LLM_PROVIDER SKL_LLM_CASSETTE SKL_LLM_TIMEOUT_SEC
+
+/usr/bin/python3 - "$SANDBOX/script.json" <<'PY'
+import json, sys
+def answer(gap, mark, task):
+    return f'''```python
+def place_next_to(obj, ref, gap={gap}):
+    """Put obj on the right of ref (larger y), leaving `gap` metres between them."""
+    # {mark}
+    p = get_object_pose(ref).position
+    y = p.y + get_object_size(ref)[1] / 2 + gap + get_object_size(obj)[1] / 2
+    put_first_on_second(get_object_pose(obj), Pose(Point3D(p.x, y, 0.1)))
+
+objs = get_objects()
+by = {{o.color: o for o in objs}}
+{task}
+```
+'''
+T1 = 'place_next_to(by["red"], by["blue"])'
+steps = [
+  {"match": "The user's correction: leave only a 1 cm gap", "content": answer(0.01, "keyed-fix", T1)},
+  {"match": "Task: put the red block right of the blue block", "content": answer(0.05, "keyed-first", T1), "repeat": 3},
+]
+json.dump({"steps": steps}, open(sys.argv[1], "w"))
+PY
+/usr/bin/python3 "$SKL_SOURCE_DIR/tests/support/llm_server.py" --script "$SANDBOX/script.json" --port 0 \
+  --port-file "$SANDBOX/port" --log "$SANDBOX/requests.jsonl" &
+SERVER=$!
+on_exit "kill $SERVER 2>/dev/null || true"
+for _ in $(seq 100); do [ -f "$SANDBOX/port" ] && break; sleep 0.05; done
+[ -f "$SANDBOX/port" ] || fail "llm_server.py did not start"
+
+new_repo
+expect_ok skl config llm.base_url "http://127.0.0.1:$(cat "$SANDBOX/port")/v1"
+expect_ok skl config llm.model scripted-1
+expect_ok skl config llm.max_attempts 1
+printf 'def place_next_to(obj, ref, gap=0.01):\n    """Put obj on the right of ref (larger y), leaving `gap` metres between them."""\n' >"$SANDBOX/h.py"
+expect_ok skl propose place_next_to --header "$SANDBOX/h.py" -m "placing blocks side by side"
+
+# drive.py SCENARIO: runs skl teach on a pty and plays one scenario; exits non-zero with what it
+# saw when the terminal does not behave.
+cat >"$SANDBOX/drive.py" <<'PY'
+import os, select, signal, subprocess, sys, termios, time
+skl, scenario = os.environ["SKL"], sys.argv[1]
+master, slave = os.openpty()
+before = termios.tcgetattr(slave)
+p = subprocess.Popen([skl, "teach", "place_next_to", "--task", "put the red block right of the blue block",
+                      "--scene", "1 red block, 1 blue block", "--seed", "1"],
+                     stdin=slave, stdout=slave, stderr=slave, start_new_session=True)
+seen = b""
+def expect(text, timeout=120):
+    global seen
+    end = time.time() + timeout
+    while text.encode() not in seen:
+        left = end - time.time()
+        if left <= 0 or p.poll() is not None and not select.select([master], [], [], 0)[0]:
+            sys.exit(f"FAIL: did not see {text!r}; the terminal showed:\n{seen.decode(errors='replace')}")
+        r, _, _ = select.select([master], [], [], min(left, 0.2))
+        if r:
+            try: seen += os.read(master, 65536)
+            except OSError: pass
+    at = seen.index(text.encode()) + len(text)
+    out, seen = seen[:at], seen[at:]
+    return out.decode(errors="replace")
+def lflag(): return termios.tcgetattr(slave)[3]
+def restored():
+    now = termios.tcgetattr(slave)
+    if now != before: sys.exit(f"FAIL: the terminal's settings were not restored: {before} -> {now}")
+prompt = "[?] help > "
+expect("turn 1 (generate)")
+expect(prompt)
+time.sleep(0.3)
+if lflag() & (termios.ICANON | termios.ECHO): sys.exit("FAIL: the prompt does not read single keys (ICANON or ECHO on)")
+if scenario == "keys":
+    os.write(master, b"z")                       # unknown: said, asked again
+    expect("no choice for that key"); expect(prompt)
+    os.write(master, b"?")                       # help, without Enter
+    expect("abandon: close the session"); expect(prompt)
+    os.write(master, b"c")                       # correct: one key, then the words as a line
+    expect("correction: ")
+    time.sleep(0.2)
+    if not lflag() & termios.ICANON: sys.exit("FAIL: the correction is not read as a line")
+    os.write(master, b"leave only a 1 cm gap\n")
+    out = expect("turn 2 (correct)")
+    expect("+    # keyed-fix"); expect(prompt)
+    os.write(master, b"q")                       # quit: the session stays open
+    expect("stays open")
+    if p.wait(60) != 0: sys.exit(f"FAIL: skl exited {p.returncode} after q")
+    restored()
+elif scenario == "sigint":
+    p.send_signal(signal.SIGINT)
+    if p.wait(60) != -signal.SIGINT: sys.exit(f"FAIL: skl ended with {p.returncode}, not by SIGINT")
+    restored()
+elif scenario == "ctrl-d":
+    os.write(master, b"\x04")                     # Ctrl-D, end of input: as q
+    expect("stays open")
+    if p.wait(60) != 0: sys.exit(f"FAIL: skl exited {p.returncode} at the end of input")
+    restored()
+print("ok")
+PY
+
+run /usr/bin/python3 "$SANDBOX/drive.py" keys
+[ "$RC" -eq 0 ] || fail "keys: $OUT $ERR"
+expect_ok skl status
+contains "$OUT" "turn 2  correct  ran  leave only a 1 cm gap" "the keyed correction is a turn"
+equals "$(git for-each-ref refs/skl/sessions/ | wc -l | tr -d ' ')" "1"
+
+run /usr/bin/python3 "$SANDBOX/drive.py" sigint
+[ "$RC" -eq 0 ] || fail "sigint: $OUT $ERR"
+expect_ok skl fsck
+expect_ok skl status
+contains "$OUT" "turn 1  generate  ran" "the session interrupted at the prompt keeps its first turn"
+
+run /usr/bin/python3 "$SANDBOX/drive.py" ctrl-d
+[ "$RC" -eq 0 ] || fail "ctrl-d: $OUT $ERR"
+equals "$(git for-each-ref refs/skl/sessions/ | wc -l | tr -d ' ')" "3"
