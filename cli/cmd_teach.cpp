@@ -432,8 +432,17 @@ int run_session_edit(const std::string& file, const std::string& task_file, cons
 }
 
 std::string session_status_text(engine::Repo& repo) {
+  // The other open sessions, so a session a later `skl teach` replaced is not forgotten.
+  std::string others;
+  if (auto all = engine::list_sessions(repo)) {
+    int n = 0;
+    for (const auto& x : *all)
+      if (x.status == "open" && !x.current) others += std::string(n++ ? ", " : "") + x.id;
+    if (n) others = (n == 1 ? "another open session: " : std::to_string(n) + " other open sessions: ") + others +
+                    " ('skl session switch ID')\n";
+  }
   auto s = engine::load_session(repo);
-  if (!s || s->turns.empty()) return "";
+  if (!s || s->turns.empty()) return others;
   std::string x = "teaching session " + s->id + " (" + s->status + "): " + s->skill + ", \"" + s->instruction + "\"\n";
   for (const auto& t : s->turns) {
     const auto& c = t.current();
@@ -443,7 +452,7 @@ std::string session_status_text(engine::Repo& repo) {
          "  " + (c.rollout.ok ? "ran" : "raised") + (t.prior.empty() ? "" : ", prior " + std::to_string(pass) + "/" + std::to_string(t.prior.size())) +
          (t.candidates.size() > 1 ? ", " + std::to_string(t.candidates.size()) + " candidates" : "") + (t.text.empty() ? "" : "  " + t.text.substr(0, 60)) + "\n";
   }
-  return x;
+  return x + others;
 }
 
 void setup_teach(CLI::App& app) {

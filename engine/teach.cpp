@@ -495,6 +495,58 @@ Result<Session> load_session(Repo& repo, const std::string& id_in) {
   return read_session(r, id);
 }
 
+Result<std::vector<SessionSummary>> list_sessions(Repo& repo) {
+  RepoImpl& r = repo.impl();
+  std::string current;
+  {
+    std::ifstream f(current_file(r));
+    f >> current;
+  }
+  const std::string prefix = "refs/skl/sessions/";
+  std::vector<SessionSummary> out;
+  for (const auto& [name, target] : r.read_view().refs) {
+    if (!name.starts_with(prefix)) continue;
+    SKL_TRY(Session s, read_session(r, name.substr(prefix.size())));
+    SessionSummary x;
+    x.id = s.id;
+    x.skill = s.skill;
+    x.instruction = s.instruction;
+    x.branch = s.branch;
+    x.status = s.status;
+    x.turns = static_cast<int>(s.turns.size());
+    x.current = s.id == current;
+    x.head = target;
+    if (!s.turns.empty() && !s.turns.front().commit.empty())
+      x.started = git_commit_time(git::lookup_commit(r.raw(), *git::parse_oid(s.turns.front().commit)).get());
+    out.push_back(std::move(x));
+  }
+  std::stable_sort(out.begin(), out.end(), [](const SessionSummary& a, const SessionSummary& b) {
+    return a.started != b.started ? a.started < b.started : a.id < b.id;
+  });
+  return out;
+}
+
+Result<Session> switch_session(Repo& repo, const std::string& id) {
+  RepoImpl& r = repo.impl();
+  if (id.empty()) return Error::invalid("which session? 'skl session list' shows them");
+  auto s = read_session(r, id);
+  if (!s) {
+    if (s.error().kind == ErrorKind::not_found)
+      return Error::not_found("no session '" + id + "'", "'skl session list' shows the sessions");
+    return s.error();
+  }
+  if (s->status != "open")
+    return Error::invalid("session " + id + " is " + s->status + "; only an open session can be continued",
+                          "'skl session list' shows the open ones; start a new one with 'skl teach'");
+  SKL_TRY(std::string branch_ref, r.head_branch_ref());
+  std::string branch = branch_ref.substr(std::string("refs/heads/").size());
+  if (s->branch != branch)
+    return Error::invalid("session " + id + " was started on branch '" + s->branch + "', not on '" + branch + "'",
+                          "switch to it first: 'skl switch " + s->branch + "'");
+  SKL_TRY_STATUS(set_current(r, s->id));
+  return s;
+}
+
 Result<Session> start_session(Repo& repo, TeachContext& ctx, const std::string& skill, const std::string& instruction,
                               const format::Scene& scene, std::uint64_t seed) {
   RepoImpl& r = repo.impl();

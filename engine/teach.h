@@ -79,6 +79,20 @@ Result<Session> start_session(Repo& repo, TeachContext& ctx, const std::string& 
                               const format::Scene& scene, std::uint64_t seed);
 // The current session (.git/skl/session), or a named one.
 Result<Session> load_session(Repo& repo, const std::string& id = "");
+// Every teaching session of the repository (refs/skl/sessions/*), the oldest first.
+struct SessionSummary {
+  std::string id, skill, instruction, branch;
+  std::string status;               // open | accepted | abandoned
+  int turns = 0;
+  bool current = false;             // the one .git/skl/session names
+  std::int64_t started = 0;         // commit time of its first turn (s since the epoch); 0: no turn
+  std::string head;                 // the session ref's commit
+};
+Result<std::vector<SessionSummary>> list_sessions(Repo& repo);
+// Makes an open session the current one again (.git/skl/session), so the turn commands, accept
+// and abandon act on it. Refused, changing nothing: an unknown id (not_found), a session that is
+// accepted or abandoned, or one started on another branch than the current one (invalid).
+Result<Session> switch_session(Repo& repo, const std::string& id);
 // The next turns, on the current session.
 Result<Session> correct(Repo& repo, TeachContext& ctx, const std::string& text);
 Result<Session> hint(Repo& repo, TeachContext& ctx, const std::string& text);
