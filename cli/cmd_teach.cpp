@@ -333,6 +333,7 @@ int interactive(engine::Repo& repo, Context& c, engine::Session s) {
           for (const auto& f : a->failing) std::fprintf(stderr, "  %s  %s  %s\n", f.result.c_str(), f.task.c_str(), f.reason.c_str());
           continue;
         }
+        if (a->merged) note("merged with the change the branch made to " + a->skill + " since the session started");
         out("[" + short_oid(a->commit.commit, 7) + "] " + a->commit.subject + "\n");
         return 0;
       }
@@ -377,9 +378,11 @@ int run_accept(const TeachOptions& o) {
                          "correct the skill ('skl correct TEXT') or accept anyway with 'skl accept --force' (recorded)"));
     return 1;
   }
+  if (a->merged) note("merged with the change the branch made to " + a->skill + " since the session started");
   if (o.json) {
     out(format::canonical(format::Json{{"accepted", true}, {"commit", a->commit.commit}, {"subject", a->commit.subject},
-                                       {"task", a->task_id}, {"forced", a->forced}, {"failing", failing_json()}}));
+                                       {"task", a->task_id}, {"forced", a->forced}, {"failing", failing_json()},
+                                       {"merged", a->merged}}));
     return 0;
   }
   out("[" + short_oid(a->commit.commit, 7) + "] " + a->commit.subject + "\n");

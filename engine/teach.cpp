@@ -318,6 +318,71 @@ Status finish_turn(Repo& repo, TeachContext& ctx, const Session& s, Turn& t) {
   return ok();
 }
 
+// The skill's source at accept, merged three ways: base (the source the session started from),
+// ours (the branch's now), theirs (the session's chosen attempt). `conflicts` holds each
+// conflicting hunk, with its markers, when the merge is not clean.
+struct SourceMerge {
+  bool clean = true;
+  std::string text;
+  std::vector<std::string> conflicts;
+};
+
+struct MergeFileResult {
+  git_merge_file_result r{};
+  ~MergeFileResult() { git_merge_file_result_free(&r); }
+};
+
+SourceMerge merge_source(const std::string& path, const std::string& base, const std::string& ours, const std::string& theirs) {
+  SourceMerge m;
+  if (ours == base || ours == theirs) {
+    m.text = theirs;
+    return m;
+  }
+  if (theirs == base) {
+    m.text = ours;
+    return m;
+  }
+  git::ensure_initialised();
+  git_merge_file_input in_base = GIT_MERGE_FILE_INPUT_INIT, in_ours = GIT_MERGE_FILE_INPUT_INIT,
+                       in_theirs = GIT_MERGE_FILE_INPUT_INIT;
+  in_base.ptr = base.data();
+  in_base.size = base.size();
+  in_base.path = path.c_str();
+  in_ours.ptr = ours.data();
+  in_ours.size = ours.size();
+  in_ours.path = path.c_str();
+  in_theirs.ptr = theirs.data();
+  in_theirs.size = theirs.size();
+  in_theirs.path = path.c_str();
+  git_merge_file_options opts = GIT_MERGE_FILE_OPTIONS_INIT;
+  opts.ancestor_label = "session start";
+  opts.our_label = "branch";
+  opts.their_label = "session";
+  opts.flags = GIT_MERGE_FILE_STYLE_DIFF3;
+  MergeFileResult res;
+  git::check(git_merge_file(&res.r, &in_base, &in_ours, &in_theirs, &opts), "merging the skill's source three ways");
+  m.text.assign(res.r.ptr, res.r.len);
+  m.clean = res.r.automergeable != 0;
+  if (!m.clean) {
+    std::string hunk;
+    bool in = false;
+    for (size_t start = 0; start < m.text.size();) {
+      size_t nl = m.text.find('\n', start);
+      std::string line = m.text.substr(start, nl == std::string::npos ? std::string::npos : nl - start);
+      if (line.starts_with("<<<<<<< ")) in = true;
+      if (in) hunk += line + "\n";
+      if (in && line.starts_with(">>>>>>> ")) {
+        m.conflicts.push_back(hunk);
+        hunk.clear();
+        in = false;
+      }
+      if (nl == std::string::npos) break;
+      start = nl + 1;
+    }
+  }
+  return m;
+}
+
 Result<Session> read_session(RepoImpl& r, const std::string& id) {
   auto head = r.ref_target("refs/skl/sessions/" + id);
   if (!head) return Error::not_found("no session '" + id + "'", "start one with 'skl teach SKILL --task TEXT --scene SCENE'");
@@ -683,17 +748,48 @@ Result<AcceptResult> accept(Repo& repo, TeachContext& ctx, bool force) {
     return Error::failed("the current attempt (turn " + std::to_string(cur.number) + ") raised: " + first_line(c.rollout.error, 200),
                          "correct it ('skl correct TEXT'), go back to a working turn ('skl back N') or edit it");
   AcceptResult out;
+  out.skill = s.skill;
+  // What the branch did to the skill since the session started is kept: the session's attempt is
+  // merged into the branch's source three ways, and the merge is what the gate runs and commits.
+  std::string base_source, ours_source;
+  {
+    auto base = git::parse_oid(s.base_commit);
+    git::Tree base_tree = git::commit_tree(git::lookup_commit(r.raw(), *base).get());
+    TreeSkills base_skills = r.read_skills(base_tree.get());
+    const SkillFile* bf = base_skills.by_id(s.skill_id);
+    base_source = bf ? bf->source : "";
+    SKL_TRY(std::string tip, resolve_commit(repo, ""));
+    git::Tree tip_tree = git::commit_tree(git::lookup_commit(r.raw(), *git::parse_oid(tip)).get());
+    TreeSkills tip_skills = r.read_skills(tip_tree.get());
+    const SkillFile* of = tip_skills.by_id(s.skill_id);
+    if (!of) return Error::not_found("skill '" + s.skill + "' is gone from the branch");
+    ours_source = of->source;
+  }
+  SourceMerge merged = merge_source(format::skill_source_path(s.skill), base_source, ours_source, c.skill_source);
+  if (!merged.clean) {
+    std::string hunks;
+    for (const auto& h : merged.conflicts) hunks += "\n" + h;
+    while (!hunks.empty() && hunks.back() == '\n') hunks.pop_back();
+    return Error::conflict("accept refused: " + s.skill + " changed on branch '" + s.branch + "' since the session started, and " +
+                               std::to_string(merged.conflicts.size()) + " change" + (merged.conflicts.size() == 1 ? "" : "s") +
+                               " of the session conflict" + (merged.conflicts.size() == 1 ? "s" : "") + " with it:" + hunks,
+                           "take the branch's change into the attempt with 'skl edit' (it edits the session's current attempt), "
+                           "then 'skl accept' again; 'skl show " + s.skill + "' shows the branch's version");
+  }
+  out.merged = ours_source != base_source && ours_source != c.skill_source;
+  out.source = merged.text;
+  const std::string& source = merged.text;
   if (ctx.progress) ctx.progress("re-running every earlier task of " + s.skill + " and of its callers…");
   TestOptions o;
   o.skills = {s.skill};
-  o.skill_sources = {{s.skill, c.skill_source}};
+  o.skill_sources = {{s.skill, source}};
   SKL_TRY(TestRun run, run_tests(repo, o));
   for (const auto& t : run.results)
     if (t.outcome != Outcome::pass && t.outcome != Outcome::skip)
       out.failing.push_back({t.task_id, t.instruction, t.skill, std::string(to_string(t.outcome)), t.reason});
   if (!out.failing.empty() && !force) return out;
   out.forced = !out.failing.empty();
-  SKL_TRY(std::string doc, check_skill_source(s.skill, c.skill_source, false));
+  SKL_TRY(std::string doc, check_skill_source(s.skill, source, false));
   format::Task task;
   task.id = format::new_task_id();
   task.skill_id = s.skill_id;
@@ -710,12 +806,15 @@ Result<AcceptResult> accept(Repo& repo, TeachContext& ctx, bool force) {
     TreeSkills skills = r.read_skills(tip.get());
     const SkillFile* f = skills.by_id(s.skill_id);
     if (!f) return Error::not_found("skill '" + s.skill + "' is gone from the branch");
+    if (f->source != ours_source)
+      return Error::conflict("skill '" + s.skill + "' changed on the branch while accepting", "run 'skl accept' again");
     format::SkillMeta meta = f->meta;
     meta.status = format::SkillStatus::accepted;
     if (!doc.empty()) meta.description = doc;
     format::CommitMessage m;
     m.subject = "accept " + meta.name + ": " + first_line(s.instruction);
     m.body = "Accepted turn " + std::to_string(cur.number) + " of session " + s.id + " (" + std::to_string(s.turns.size()) + " turns).";
+    if (out.merged) m.body += "\n\nMerged with the branch's change to " + meta.name + " since the session started.";
     if (out.forced) {
       m.body += "\n\nForced past " + std::to_string(out.failing.size()) + " failing earlier task" + (out.failing.size() == 1 ? "" : "s") + ":";
       for (const auto& fl : out.failing) m.body += "\n- " + fl.task + " (" + fl.skill + "): " + fl.reason;
@@ -727,7 +826,7 @@ Result<AcceptResult> accept(Repo& repo, TeachContext& ctx, bool force) {
     m.add(format::k_trailer_session, s.id);
     m.add(format::k_trailer_result, out.forced ? "forced" : "pass");
     if (out.forced) m.add("Skl-Forced", std::to_string(out.failing.size()) + " failing");
-    SKL_TRY(git_oid id, w.commit({{format::skill_source_path(meta.name), c.skill_source},
+    SKL_TRY(git_oid id, w.commit({{format::skill_source_path(meta.name), source},
                                   {format::skill_meta_path(meta.name), format::canonical(format::to_json(meta))},
                                   {format::task_path(task.id), format::canonical(format::to_json(task))}},
                                  m, {*head}));

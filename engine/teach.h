@@ -104,10 +104,19 @@ Result<Session> back(Repo& repo, TeachContext& ctx, int turn);
 Result<Session> pick(Repo& repo, TeachContext& ctx, int candidate);
 struct AcceptResult {
   CommitResult commit;
+  std::string skill;
   std::string task_id;
   std::vector<PriorResult> failing;  // non-empty: refused (unless forced)
   bool forced = false;
+  bool merged = false;               // the branch changed the skill since the session started: merged
+  std::string source;                // the skill's source the gate ran and the commit holds
 };
+// Accept: the chosen attempt's skill source is merged three ways with the branch's (base: the
+// source at the commit the session started from; ours: the branch's now; theirs: the attempt),
+// so a change made on the branch meanwhile is kept. The merge is what the gate re-runs (every
+// earlier task of the skill and of its callers) and what is committed. A conflicting merge is
+// ErrorKind::conflict naming the skill and showing each conflicting hunk; nothing changes and the
+// session stays open (edit the attempt with edit_turn, then accept again).
 Result<AcceptResult> accept(Repo& repo, TeachContext& ctx, bool force);
 Result<CommitResult> abandon(Repo& repo, const std::string& note);
 // Saves the current turn's final scene as scenes/NAME.json on the branch.
