@@ -625,9 +625,19 @@ struct ServeSetup {
 std::optional<ServeSetup> bind_and_detach(const std::string& path) {
   ServeSetup s;
   s.path = path;
-  s.lock_fd = ::open((path + ".lock").c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0600);
-  if (s.lock_fd < 0) std::_Exit(1);
-  if (::flock(s.lock_fd, LOCK_EX | LOCK_NB) != 0) std::_Exit(errno == EWOULDBLOCK ? 0 : 1);  // one runs
+  const std::string lock = path + ".lock";
+  // A daemon that idles out removes its lock file while holding it: a lock taken on a file that
+  // is no longer (or not yet again) at the path guards nothing, so take it again.
+  for (int attempt = 0;; ++attempt) {
+    s.lock_fd = ::open(lock.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0600);
+    if (s.lock_fd < 0 || attempt == 5) std::_Exit(1);
+    if (::flock(s.lock_fd, LOCK_EX | LOCK_NB) != 0) std::_Exit(errno == EWOULDBLOCK ? 0 : 1);  // one runs
+    struct stat held{}, now{};
+    if (::fstat(s.lock_fd, &held) == 0 && ::stat(lock.c_str(), &now) == 0 && held.st_ino == now.st_ino &&
+        held.st_dev == now.st_dev)
+      break;
+    ::close(s.lock_fd);
+  }
   // Ours now: a socket file left by a daemon that was killed is stale.
   ::unlink(path.c_str());
   s.listen_fd = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
@@ -683,6 +693,7 @@ std::optional<ServeSetup> bind_and_detach(const std::string& path) {
     while (::waitpid(-1, nullptr, WNOHANG) > 0) --live, last = Clock::now();
     if (live <= 0 && std::chrono::duration<double>(Clock::now() - last).count() >= idle_sec) {
       ::unlink(s.path.c_str());
+      ::unlink((s.path + ".lock").c_str());
       std::_Exit(0);
     }
     pollfd p{s.listen_fd, POLLIN, 0};

@@ -154,6 +154,12 @@ TEST_F(Daemon, ItExitsWhenIdleAndRemovesItsSocket) {
   for (int i = 0; i < 1500 && alive(pid); ++i) ::usleep(10000);
   EXPECT_FALSE(alive(pid));
   EXPECT_FALSE(fs::exists(socket));
+  EXPECT_FALSE(fs::exists(socket + ".lock"));
+  // And the next start brings one up again.
+  auto rt = runtime::Runtime::start(options());
+  ASSERT_TRUE(rt) << rt.error().message;
+  EXPECT_TRUE(rt->info().at("daemon").at("started").get<bool>());
+  EXPECT_GT(use(*rt), 0);
 }
 
 TEST_F(Daemon, ADirectoryOthersCanEnterIsNotUsed) {
