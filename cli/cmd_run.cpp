@@ -25,7 +25,7 @@ void on_sigint(int) { engine::llm_interrupt_flag().store(true); }
 int run_run(const RunOptions& o) {
   auto repo = open_repo();
   if (!repo) return report(repo.error());
-  auto scene = load_scene(o.scene, &*repo, o.seed);
+  auto scene = scene_arg(o.scene, &*repo, o.seed);
   if (!scene) return report(scene.error());
   auto config = llm_config();
   if (!config) return report(config.error());
@@ -42,7 +42,18 @@ int run_run(const RunOptions& o) {
     if (!o.json) note(s);
   };
   std::signal(SIGINT, on_sigint);
-  auto r = engine::run_instruction(*repo, ctx, o.instruction, *scene, o.seed, o.hint);
+  std::optional<engine::SceneSetup> setup;
+  if (scene->words) {
+    auto su = engine::setup_scene(ctx, o.scene, o.instruction, o.seed);
+    if (!su) {
+      std::signal(SIGINT, SIG_DFL);
+      return report(su.error());
+    }
+    setup = std::move(*su);
+    scene->scene = setup->scene;
+    if (!o.json) note(scene_note(*setup));
+  }
+  auto r = engine::run_instruction(*repo, ctx, o.instruction, scene->scene, o.seed, o.hint, setup ? &*setup : nullptr);
   std::signal(SIGINT, SIG_DFL);
   if (!r) return report(r.error());
   std::string task_id;
@@ -59,6 +70,7 @@ int run_run(const RunOptions& o) {
                       {"skills_offered", r->skills_offered}, {"skills_called", r->skills_called}, {"model", r->model},
                       {"prompt", r->prompt_sha}};
     if (saved) j["saved"] = {{"task", task_id}, {"commit", saved->commit}, {"subject", saved->subject}};
+    if (setup) j["scene_setup"] = setup->transcript;
     out(format::canonical(j));
     return r->rollout.ok ? 0 : 1;
   }
@@ -88,7 +100,7 @@ void setup_run(CLI::App& app) {
   auto o = std::make_shared<RunOptions>();
   auto* cmd = add_command(app, "run", "Use the library on an instruction: generate task code with the skills, roll it out", o, run_run);
   cmd->add_option("INSTRUCTION", o->instruction, "What to do, in words")->required();
-  cmd->add_option("--scene", o->scene, "A scene file, a saved scene's name or a spec such as \"3 red blocks\"")->required()->type_name("SCENE");
+  cmd->add_option("--scene", o->scene, "A scene file, a saved scene's name, a spec such as \"3 red blocks\", or words for the task-setup prompt")->required()->type_name("SCENE");
   cmd->add_option("--hint", o->hint, "Skills or tasks to use (\"use place_next_to\")")->type_name("TEXT");
   cmd->add_option("--seed", o->seed, "Seed of the rollout and of a spec scene's layout (default: 0)")->type_name("N");
   cmd->add_flag("--save", o->save, "Record a good result as an accepted task of the first skill the code calls");

@@ -167,12 +167,23 @@ int turn_command(const TeachOptions& o, bool need_llm, F f) {
 int run_teach(const TeachOptions& o) {
   auto repo = open_repo();
   if (!repo) return report(repo.error());
-  auto scene = load_scene(o.scene, &*repo, o.seed);
+  auto scene = scene_arg(o.scene, &*repo, o.seed);
   if (!scene) return report(scene.error());
   auto c = make_context(*repo, o, true);
   if (!c) return report(c.error());
   std::signal(SIGINT, on_sigint);
-  auto s = engine::start_session(*repo, (*c)->ctx, o.skill, o.task, *scene, o.seed);
+  std::optional<engine::SceneSetup> setup;
+  if (scene->words) {
+    auto su = engine::setup_scene((*c)->ctx, o.scene, o.task, o.seed);
+    if (!su) {
+      std::signal(SIGINT, SIG_DFL);
+      return report(su.error());
+    }
+    setup = std::move(*su);
+    scene->scene = setup->scene;
+    if (!o.json) note(scene_note(*setup));
+  }
+  auto s = engine::start_session(*repo, (*c)->ctx, o.skill, o.task, scene->scene, o.seed, setup ? &*setup : nullptr);
   std::signal(SIGINT, SIG_DFL);
   if (!s) return report(s.error());
   print_warnings(*repo);
@@ -463,7 +474,7 @@ void setup_teach(CLI::App& app) {
   auto* cmd = add_command(app, "teach", "Teach a skill on a task: the LLM writes it, the simulator shows it, you correct it", o, run_teach);
   cmd->add_option("SKILL", o->skill, "The skill to teach (propose it first)")->required();
   cmd->add_option("--task", o->task, "The task, in words")->required()->type_name("TEXT");
-  cmd->add_option("--scene", o->scene, "A scene file, a saved scene's name or a spec such as \"2 red blocks, 1 blue block\"")
+  cmd->add_option("--scene", o->scene, "A scene file, a saved scene's name, a spec such as \"2 red blocks, 1 blue block\", or words for the task-setup prompt")
       ->required()
       ->type_name("SCENE");
   cmd->add_option("--candidates", o->candidates, "Generate N candidates and roll each out (default: 1)")->type_name("N")->check(CLI::Range(1, 8));

@@ -31,6 +31,25 @@ Result<format::Scene> load_scene(const std::string& arg, engine::Repo* repo, std
   return spec;
 }
 
+Result<SceneArg> scene_arg(const std::string& arg, engine::Repo* repo, std::uint64_t seed) {
+  auto scene = load_scene(arg, repo, seed);
+  if (scene) return SceneArg{std::move(*scene), false};
+  std::error_code ec;
+  bool looks_like_path = arg == "-" || arg.find('/') != std::string::npos || arg.ends_with(".json") || fs::exists(arg, ec);
+  bool words = arg.find_first_not_of(" \t\n") != std::string::npos;
+  if (looks_like_path || !words || sim::looks_like_spec(arg) || scene.error().kind != ErrorKind::not_found) return scene.error();
+  return SceneArg{{}, true};
+}
+std::string scene_note(const engine::SceneSetup& setup) {
+  std::string x = "the scene, set up from your words" + (setup.spec.empty() ? std::string() : " as \"" + setup.spec + "\"") + ":";
+  char b[160];
+  for (const auto& o : setup.scene.objects) {
+    std::snprintf(b, sizeof b, "\n  %s (%s%s%s) at (%.3f, %.3f, %.3f)", o.id.c_str(), o.type.c_str(), o.color.empty() ? "" : ", ",
+                  o.color.c_str(), o.position[0], o.position[1], o.position[2]);
+    x += b;
+  }
+  return x;
+}
 
 std::string error_text(const runtime::CodeError& e) {
   std::string what = e.kind == "syntax"  ? "the code does not compile"

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "engine/repo.h"
+#include "engine/teach.h"
 #include "repo_format/records.h"
 #include "repo_format/result.h"
 #include "runtime/runtime.h"
@@ -15,6 +16,20 @@ namespace skl::cli {
 // A scene file, "-" (stdin), a saved scene's name (scenes/NAME.json, with a repository) or a
 // compact spec ("3 red blocks, 1 zone"), laid out with `seed`.
 Result<format::Scene> load_scene(const std::string& arg, engine::Repo* repo, std::uint64_t seed);
+
+// What skl teach and skl run make of --scene, in this order: a scene file or "-", a saved
+// scene's name, a compact spec; a text that looks like a spec but does not read
+// (sim::looks_like_spec: "4 blu blocks") is load_scene's error; anything else is words for the
+// task-setup prompt (`words` true, `scene` empty).
+struct SceneArg {
+  format::Scene scene;
+  bool words = false;
+};
+Result<SceneArg> scene_arg(const std::string& arg, engine::Repo* repo, std::uint64_t seed);
+
+// "the scene, set up from your words: red_block (block, red) at (0.500, 0.000, 0.019), …", for
+// stderr: what the task-setup prompt made of the words, before the first rollout.
+std::string scene_note(const engine::SceneSetup& setup);
 
 // Creates WORKDIR/.skl/ (pictures, artifacts) with a .gitignore of '*', so what runs leave behind
 // never shows up as a change to commit, with skl or with plain git.

@@ -612,8 +612,48 @@ Result<Session> switch_session(Repo& repo, const std::string& id) {
   return s;
 }
 
+Result<SceneSetup> setup_scene(TeachContext& ctx, const std::string& description, const std::string& instruction,
+                               std::uint64_t seed) {
+  if (!ctx.llm) return Error::environment("no LLM configured", "set one with 'skl config llm.model NAME' (docs/LLM.md)");
+  SKL_TRY(prompts::RenderedPrompt p, prompts::render("task_setup", {{"description", description}, {"instruction", instruction}}));
+  SceneSetup out;
+  out.model = ctx.llm->config().model;
+  out.prompt_sha = p.rendered_sha256;
+  Json msgs = Json::array();
+  for (const auto& m : p.messages) msgs.push_back({{"role", m.role}, {"content", m.content}});
+  out.transcript = {{"family", p.family}, {"family_sha256", p.family_sha256}, {"rendered_sha256", p.rendered_sha256},
+                    {"messages", msgs}, {"answers", Json::array()}, {"reasks", Json::array()}, {"calls", Json::array()},
+                    {"description", description}};
+  if (ctx.progress) ctx.progress("asking " + out.model + " to set up the scene…");
+  ChatRequest rq;
+  rq.messages = to_chat(p);
+  SKL_TRY(ChatResponse resp, ctx.llm->chat(rq));
+  out.transcript["calls"].push_back(call_json(resp.call));
+  if (resp.choices.empty()) return Error::failed("the LLM sent no answer");
+  const std::string answer = resp.choices[0];
+  out.transcript["answers"].push_back(answer);
+  SKL_TRY(prompts::ParsedScene ps, prompts::parse_scene_with_one_reask(answer, seed, [&](const std::string& reask) -> Result<std::string> {
+    out.transcript["reasks"].push_back(reask);
+    ChatRequest again;
+    again.messages = to_chat(p);
+    again.messages.push_back({"assistant", answer});
+    again.messages.push_back({"user", reask});
+    if (ctx.progress) ctx.progress("the scene was malformed; asking once more…");
+    SKL_TRY(ChatResponse r2, ctx.llm->chat(again));
+    out.transcript["calls"].push_back(call_json(r2.call));
+    if (r2.choices.empty()) return Error::failed("the LLM sent no answer");
+    out.transcript["answers"].push_back(r2.choices[0]);
+    return r2.choices[0];
+  }));
+  out.scene = std::move(ps.scene);
+  out.spec = ps.spec;
+  out.transcript["spec"] = out.spec;
+  out.transcript["scene"] = format::to_json(out.scene);
+  return out;
+}
+
 Result<Session> start_session(Repo& repo, TeachContext& ctx, const std::string& skill, const std::string& instruction,
-                              const format::Scene& scene, std::uint64_t seed) {
+                              const format::Scene& scene, std::uint64_t seed, const SceneSetup* setup) {
   RepoImpl& r = repo.impl();
   if (instruction.find_first_not_of(" \t\n") == std::string::npos) return Error::invalid("the task needs an instruction");
   SKL_TRY(SkillVersion v, resolve_skill(repo, {skill, ""}));
@@ -639,6 +679,7 @@ Result<Session> start_session(Repo& repo, TeachContext& ctx, const std::string& 
   t.event = "generate";
   t.candidates = std::move(g.candidates);
   t.transcript = g.transcript;
+  if (setup) t.transcript["task_setup"] = setup->transcript;
   SKL_TRY_STATUS(finish_turn(repo, ctx, s, t));
   SKL_TRY_STATUS(commit_turn(repo, s, t, g.model, g.prompt_sha, true));
   s.turns.push_back(std::move(t));
@@ -871,7 +912,7 @@ Result<CommitResult> abandon(Repo& repo, const std::string& note) {
 }
 
 Result<RunResult> run_instruction(Repo& repo, TeachContext& ctx, const std::string& instruction, const format::Scene& scene,
-                                  std::uint64_t seed, const std::string& hint_text) {
+                                  std::uint64_t seed, const std::string& hint_text, const SceneSetup* setup) {
   if (instruction.find_first_not_of(" \t\n") == std::string::npos) return Error::invalid("an instruction is needed");
   RunResult out;
   out.instruction = instruction;
@@ -911,6 +952,7 @@ Result<RunResult> run_instruction(Repo& repo, TeachContext& ctx, const std::stri
   out.model = g.model;
   out.prompt_sha = g.prompt_sha;
   out.transcript = g.transcript;
+  if (setup) out.transcript["task_setup"] = setup->transcript;
   for (const auto& c : called_names(out.code))
     for (const auto& src : sources)
       if (src.name == c && std::find(out.skills_called.begin(), out.skills_called.end(), c) == out.skills_called.end())

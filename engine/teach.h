@@ -74,9 +74,23 @@ struct TeachContext {
   std::function<void(const std::string&)> progress;  // one line at a time, for stderr
 };
 
-// Opens a session for SKILL on the current branch and runs its first turn (generate).
+// A scene set up from words (SPEC §8): the task_setup prompt, the answer parsed strictly into a
+// compact spec (laid out with the seed) or a scene record, validated, one re-ask naming the
+// problem. `transcript` is recorded with the first turn (or skl run's result) like the other
+// LLM calls: the rendered prompt, the raw answers, the re-ask, the call records and the scene.
+struct SceneSetup {
+  format::Scene scene;
+  std::string spec;                 // the compact spec the answer gave, or "" for a full scene
+  std::string model, prompt_sha;
+  format::Json transcript;
+};
+Result<SceneSetup> setup_scene(TeachContext& ctx, const std::string& description, const std::string& instruction,
+                               std::uint64_t seed);
+
+// Opens a session for SKILL on the current branch and runs its first turn (generate). `setup`:
+// the scene came from words; its transcript goes into the first turn's ("task_setup").
 Result<Session> start_session(Repo& repo, TeachContext& ctx, const std::string& skill, const std::string& instruction,
-                              const format::Scene& scene, std::uint64_t seed);
+                              const format::Scene& scene, std::uint64_t seed, const SceneSetup* setup = nullptr);
 // The current session (.git/skl/session), or a named one.
 Result<Session> load_session(Repo& repo, const std::string& id = "");
 // Every teaching session of the repository (refs/skl/sessions/*), the oldest first.
@@ -134,7 +148,7 @@ struct RunResult {
   format::Json transcript;
 };
 Result<RunResult> run_instruction(Repo& repo, TeachContext& ctx, const std::string& instruction, const format::Scene& scene,
-                                  std::uint64_t seed, const std::string& hint);
+                                  std::uint64_t seed, const std::string& hint, const SceneSetup* setup = nullptr);
 Result<CommitResult> save_run(Repo& repo, const RunResult& run, std::string* task_id);
 
 // Unified diff of two texts (the code diff against the previous attempt).

@@ -5,6 +5,8 @@
 #include <regex>
 
 #include "runtime/runtime.h"
+#include "sim/scene_spec.h"
+#include "sim/world.h"
 
 namespace skl::prompts {
 namespace {
@@ -365,6 +367,78 @@ Result<ParsedHeader> parse_header_with_one_reask(
     const std::function<Result<std::string>(const std::string&)>& ask_again) {
   return with_one_reask<ParsedHeader>(
       answer, [&](const std::string& a) { return parse_header_answer(rt, a, expected); }, ask_again);
+}
+
+// ---- Scene answers ------------------------------------------------------------------------------
+
+ParsedScene parse_scene_answer(const std::string& answer, std::uint64_t seed) {
+  ParsedScene ps;
+  ps.answer = answer;
+  auto add = [&](std::string message, std::string fix) { ps.problems.push_back({0, 0, std::move(message), std::move(fix)}); };
+  auto j = extract_json(answer);
+  if (!j) {
+    add(j.error().message, "Answer with the scene in one ```json fenced block and nothing else in it.");
+    return ps;
+  }
+  if (!j->is_object()) {
+    add("the answer is JSON but not an object", "Answer with {\"spec\": \"...\"} or with {\"format_version\": 1, \"objects\": [...]}.");
+    return ps;
+  }
+  if (j->contains("spec")) {
+    if (!j->at("spec").is_string()) {
+      add("\"spec\" is not a string", "Give the spec as one string, such as \"2 red blocks, 1 zone\".");
+      return ps;
+    }
+    ps.spec = j->at("spec").get<std::string>();
+    auto scene = sim::scene_from_spec(ps.spec, seed);
+    if (!scene) {
+      add("the spec \"" + ps.spec + "\" does not read: " + scene.error().message,
+          "Use only the spec's vocabulary, or give every object with its position instead.");
+      return ps;
+    }
+    ps.scene = std::move(*scene);
+  } else if (j->contains("objects")) {
+    format::Json rec = *j;
+    if (!rec.contains("format_version")) rec["format_version"] = 1;
+    auto scene = format::scene_from_json(rec, "the answer");
+    if (!scene) {
+      add("the scene does not read: " + scene.error().message, "Give every object the fields of the example, with valid values.");
+      return ps;
+    }
+    if (scene->objects.empty()) {
+      add("the scene has no objects", "Give at least one object.");
+      return ps;
+    }
+    ps.scene = std::move(*scene);
+  } else {
+    add("the answer has neither \"spec\" nor \"objects\"", "Answer with {\"spec\": \"...\"} or with {\"format_version\": 1, \"objects\": [...]}.");
+    return ps;
+  }
+  auto world = sim::World::create(ps.scene);
+  if (!world) add("the scene cannot be simulated: " + world.error().message, "Fix the objects named.");
+  return ps;
+}
+
+std::string scene_reask_message(const Problems& problems) {
+  std::string s = "Your answer could not be used:\n";
+  for (const auto& p : problems) s += "- " + capitalized(p.message) + (p.fix.empty() ? "" : ". " + p.fix) + "\n";
+  s += "\nAnswer again with the scene in exactly one ```json fenced block, fixing these problems.";
+  return s;
+}
+
+Result<ParsedScene> parse_scene_with_one_reask(const std::string& answer, std::uint64_t seed,
+                                               const std::function<Result<std::string>(const std::string&)>& ask_again) {
+  ParsedScene first = parse_scene_answer(answer, seed);
+  if (first.ok()) return first;
+  std::string reask = scene_reask_message(first.problems);
+  SKL_TRY(std::string again, ask_again(reask));
+  ParsedScene second = parse_scene_answer(again, seed);
+  second.reask = reask;
+  second.first_problems = first.problems;
+  if (second.ok()) return second;
+  return Error::failed("the model's scene could not be used, even after one re-ask: first answer: " + describe(first.problems) +
+                           "; second answer: " + describe(second.problems),
+                       "describe the scene differently, or give a compact spec such as \"2 red blocks, 1 blue block\"");
 }
 
 }  // namespace skl::prompts

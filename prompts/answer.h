@@ -3,12 +3,14 @@
 // code; precise problems when it is malformed, and the one automatic re-ask that names them.
 #pragma once
 
+#include <cstdint>
 #include <functional>
 #include <string>
 #include <string_view>
 #include <vector>
 
 #include "repo_format/json_io.h"
+#include "repo_format/records.h"
 #include "repo_format/result.h"
 
 namespace skl::runtime {
@@ -107,5 +109,33 @@ Result<ParsedHeader> parse_header_answer(runtime::Runtime& rt, const std::string
 Result<ParsedHeader> parse_header_with_one_reask(
     runtime::Runtime& rt, const std::string& answer, const std::string& expected_name,
     const std::function<Result<std::string>(const std::string& reask)>& ask_again);
+
+// ---- Scene answers (task setup) ----------------------------------------------------------------
+
+struct ParsedScene {
+  std::string answer;
+  format::Scene scene;    // the scene, validated
+  std::string spec;       // the compact spec it came from, when the answer was {"spec": …}
+  Problems problems;
+  std::string reask;
+  Problems first_problems;
+
+  bool ok() const { return problems.empty(); }
+};
+
+// Validates a task_setup answer: one JSON value (extract_json) that is either {"spec": "…"}, a
+// compact spec sim::scene_from_spec lays out with `seed`, or a scene record ({"objects": […]},
+// format_version 1 when missing) read by format::scene_from_json; either way the scene must
+// build in the simulator (sim::World::create: sizes, quaternions, types). A malformed answer is
+// a ParsedScene with problems, never an Error.
+ParsedScene parse_scene_answer(const std::string& answer, std::uint64_t seed);
+
+// The re-ask for a scene answer: the problems, then the shape wanted (one fenced JSON block).
+std::string scene_reask_message(const Problems& problems);
+
+// parse_scene_answer with one re-ask (as parse_with_one_reask): ErrorKind::failed naming both
+// answers' problems when the second is malformed too; ask_again's own error as it is.
+Result<ParsedScene> parse_scene_with_one_reask(const std::string& answer, std::uint64_t seed,
+                                               const std::function<Result<std::string>(const std::string& reask)>& ask_again);
 
 }  // namespace skl::prompts

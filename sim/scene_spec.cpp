@@ -338,6 +338,40 @@ Result<format::Scene> scene_from_spec(std::string_view spec, std::uint64_t seed)
                        "the objects must fit in x 0.28..0.72 m, y -0.47..0.47 m, 1 cm apart; try 'small' objects or fewer of them");
 }
 
+bool looks_like_spec(std::string_view text) {
+  // Items at commas, then at the word "and"; words at blanks.
+  std::vector<std::vector<std::string>> items(1);
+  std::string word;
+  auto end_word = [&] {
+    if (word.empty()) return;
+    std::string lw = word;
+    for (char& c : lw) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    if (lw == "and") items.emplace_back();
+    else items.back().push_back(word);
+    word.clear();
+  };
+  for (char c : text) {
+    if (c == ',') {
+      end_word();
+      items.emplace_back();
+    } else if (std::isspace(static_cast<unsigned char>(c))) {
+      end_word();
+    } else {
+      word += c;
+    }
+  }
+  end_word();
+  bool any = false;
+  for (const auto& item : items) {
+    if (item.empty()) continue;
+    any = true;
+    if (item.size() > 4 || !std::isdigit(static_cast<unsigned char>(item.front().front()))) return false;
+    for (char c : item.front())
+      if (!std::isdigit(static_cast<unsigned char>(c))) return false;
+  }
+  return any;
+}
+
 std::string spec_help() {
   return "A scene spec lists objects: items separated by commas or 'and', each\n"
          "  [COUNT] [SIZE] [COLOUR] OBJECT\n"

@@ -42,6 +42,12 @@ namespace skl::sim {
 // ErrorKind::failed when the objects do not fit in the workspace.
 Result<format::Scene> scene_from_spec(std::string_view spec, std::uint64_t seed);
 
+// Whether a text that scene_from_spec refuses was meant as a spec (so its error is the answer)
+// rather than as words describing a scene: every item (split at commas and "and", as specs are)
+// starts with a count in digits and has at most four words ("4 blu blocks", "2 small red blokcs").
+// "a red block in the middle and a blue one to its left" is not.
+bool looks_like_spec(std::string_view text);
+
 // The vocabulary of specs, for --help texts and man pages (several lines, final newline).
 std::string spec_help();
 

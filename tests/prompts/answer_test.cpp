@@ -346,5 +346,64 @@ TEST(AnswerHeader, OneReask) {
   EXPECT_EQ(ph->docstring, "Does f.");
 }
 
+// ---- scene answers (task setup) ----
+
+TEST(SceneAnswer, ASpecIsLaidOutWithTheSeed) {
+  auto ps = prompts::parse_scene_answer("Here it is:\n```json\n{\"spec\": \"2 red blocks, 1 zone\"}\n```\n", 7);
+  ASSERT_TRUE(ps.ok()) << messages(ps.problems);
+  EXPECT_EQ(ps.spec, "2 red blocks, 1 zone");
+  ASSERT_EQ(ps.scene.objects.size(), 3u);
+  auto again = prompts::parse_scene_answer("{\"spec\": \"2 red blocks, 1 zone\"}", 7);
+  EXPECT_EQ(format::canonical(format::to_json(again.scene)), format::canonical(format::to_json(ps.scene)));
+}
+
+TEST(SceneAnswer, ObjectsAreReadAndValidated) {
+  auto ps = prompts::parse_scene_answer(
+      "```json\n{\"objects\": [{\"id\": \"red_block\", \"type\": \"block\", \"color\": \"red\", \"size\": [0.04, 0.04, 0.04],"
+      " \"position\": [0.5, 0.0, 0.019], \"quaternion\": [0, 0, 0, 1], \"category\": \"rigid\"}]}\n```", 0);
+  ASSERT_TRUE(ps.ok()) << messages(ps.problems);
+  ASSERT_EQ(ps.scene.objects.size(), 1u);
+  EXPECT_EQ(ps.scene.objects[0].id, "red_block");
+  EXPECT_DOUBLE_EQ(ps.scene.objects[0].position[0], 0.5);
+  EXPECT_TRUE(ps.spec.empty());
+}
+
+TEST(SceneAnswer, MalformedAnswersNameTheProblem) {
+  auto prose = prompts::parse_scene_answer("I would put a red block somewhere.", 0);
+  ASSERT_FALSE(prose.ok());
+  EXPECT_TRUE(contains(prose.problems[0].message, "not JSON")) << messages(prose.problems);
+  auto spec = prompts::parse_scene_answer("{\"spec\": \"4 purpel blocks\"}", 0);
+  ASSERT_FALSE(spec.ok());
+  EXPECT_TRUE(contains(spec.problems[0].message, "the spec \"4 purpel blocks\" does not read")) << messages(spec.problems);
+  auto neither = prompts::parse_scene_answer("{\"scene\": []}", 0);
+  ASSERT_FALSE(neither.ok());
+  EXPECT_TRUE(contains(neither.problems[0].message, "neither \"spec\" nor \"objects\"")) << messages(neither.problems);
+  auto bad = prompts::parse_scene_answer(
+      "{\"objects\": [{\"id\": \"b\", \"type\": \"block\", \"color\": \"red\", \"size\": [0.04, 0.04, -1],"
+      " \"position\": [0.5, 0.0, 0.019], \"quaternion\": [0, 0, 0, 1], \"category\": \"rigid\"}]}", 0);
+  EXPECT_FALSE(bad.ok()) << "a negative size does not build";
+  auto empty = prompts::parse_scene_answer("{\"objects\": []}", 0);
+  EXPECT_FALSE(empty.ok());
+}
+
+TEST(SceneAnswer, OneReAskNamingTheProblem) {
+  std::string asked;
+  auto ps = prompts::parse_scene_with_one_reask("no json here", 1, [&](const std::string& reask) -> Result<std::string> {
+    asked = reask;
+    return std::string("{\"spec\": \"1 blue block\"}");
+  });
+  ASSERT_TRUE(static_cast<bool>(ps)) << ps.error().message;
+  EXPECT_TRUE(contains(asked, "Your answer could not be used:\n- The answer is not JSON"));
+  EXPECT_TRUE(contains(asked, "```json"));
+  EXPECT_EQ(ps->reask, asked);
+  EXPECT_EQ(ps->scene.objects.size(), 1u);
+  auto twice = prompts::parse_scene_with_one_reask("no json", 1, [](const std::string&) -> Result<std::string> {
+    return std::string("still none");
+  });
+  ASSERT_FALSE(static_cast<bool>(twice));
+  EXPECT_EQ(twice.error().kind, ErrorKind::failed);
+  EXPECT_TRUE(contains(twice.error().message, "even after one re-ask"));
+}
+
 }  // namespace
 }  // namespace skl

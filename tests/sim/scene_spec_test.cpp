@@ -214,5 +214,18 @@ TEST(SceneSpec, HelpNamesTheVocabulary) {
     EXPECT_NE(h.find(w), std::string::npos) << w;
 }
 
+TEST(SceneSpec, LooksLikeSpecTellsATypoFromWords) {
+  EXPECT_TRUE(looks_like_spec("4 blu blocks"));
+  EXPECT_TRUE(looks_like_spec("2 small red blokcs, 1 zone"));
+  EXPECT_TRUE(looks_like_spec("3 red blocks and 1 zon"));
+  EXPECT_FALSE(looks_like_spec("a red block in the middle and a blue one 10 cm to its left"));
+  EXPECT_FALSE(looks_like_spec("three blocks in a row"));
+  EXPECT_FALSE(looks_like_spec("2 red blocks stacked on each other"));  // five words: a description
+  EXPECT_FALSE(looks_like_spec("3 red blocks, a tower of two blue ones"));
+  EXPECT_FALSE(looks_like_spec("3rd block"));
+  EXPECT_FALSE(looks_like_spec(""));
+  EXPECT_FALSE(looks_like_spec(" , "));
+}
+
 }  // namespace
 }  // namespace skl::sim
