@@ -13,6 +13,7 @@
 #include <unordered_set>
 
 #include "engine/repo_impl.h"
+#include "engine/sqlite.h"
 #include "engine/retrieval.h"
 
 namespace skl::engine {
@@ -27,73 +28,9 @@ bool indexed_ref(const std::string& name) {
 }
 bool reach_ref(const std::string& name) { return name.rfind("refs/heads/", 0) == 0; }
 
-struct SqliteError : Fatal {
-  int code;
-  SqliteError(int c, const std::string& m) : Fatal(m), code(c) {}
-};
-
-void exec(sqlite3* db, const char* sql) {
-  char* err = nullptr;
-  int rc = sqlite3_exec(db, sql, nullptr, nullptr, &err);
-  if (rc != SQLITE_OK) {
-    std::string m = err ? err : sqlite3_errstr(rc);
-    sqlite3_free(err);
-    throw SqliteError(rc, "index: " + m);
-  }
-}
-
-class Stmt {
- public:
-  Stmt(sqlite3* db, const char* sql) : m_db(db) {
-    int rc = sqlite3_prepare_v2(db, sql, -1, &m_s, nullptr);
-    if (rc != SQLITE_OK) throw SqliteError(rc, std::string("index: ") + sqlite3_errmsg(db));
-  }
-  ~Stmt() { sqlite3_finalize(m_s); }
-  Stmt(const Stmt&) = delete;
-  Stmt& operator=(const Stmt&) = delete;
-
-  Stmt& bind(int i, const std::string& v) {
-    sqlite3_bind_text(m_s, i, v.data(), static_cast<int>(v.size()), SQLITE_TRANSIENT);
-    return *this;
-  }
-  Stmt& bind(int i, int64_t v) {
-    sqlite3_bind_int64(m_s, i, v);
-    return *this;
-  }
-  bool step() {
-    int rc = sqlite3_step(m_s);
-    if (rc == SQLITE_ROW) return true;
-    if (rc == SQLITE_DONE) return false;
-    throw SqliteError(rc, std::string("index: ") + sqlite3_errmsg(m_db));
-  }
-  void run() {
-    step();
-    reset();
-  }
-  void reset() {
-    sqlite3_reset(m_s);
-    sqlite3_clear_bindings(m_s);
-  }
-  std::string text(int col) const {
-    auto v = view(col);
-    return std::string(v.data(), v.size());
-  }
-  // Valid until the next step() or reset().
-  std::string_view view(int col) const {
-    auto* p = reinterpret_cast<const char*>(sqlite3_column_text(m_s, col));
-    if (!p) return {};
-    return {p, static_cast<size_t>(sqlite3_column_bytes(m_s, col))};
-  }
-  void text_to(int col, std::string& out) const {
-    auto v = view(col);
-    out.assign(v.data(), v.size());
-  }
-  int64_t integer(int col) const { return sqlite3_column_int64(m_s, col); }
-
- private:
-  sqlite3* m_db;
-  sqlite3_stmt* m_s = nullptr;
-};
+using sqlite::exec;
+using sqlite::SqliteError;
+using sqlite::Stmt;
 
 // "a b c" → {"a", "b", "c"}; "" → {}. Appends to `out`, one allocation per part at most.
 void split_into(const char* s, size_t n, char sep, std::vector<std::string>& out) {

@@ -26,73 +26,16 @@
 
 #include "engine/index.h"
 #include "engine/repo_impl.h"
+#include "engine/sqlite.h"
 
 namespace skl::engine {
 namespace {
 
 // ---- SQLite --------------------------------------------------------------------------------
 
-void exec(sqlite3* db, const char* sql) {
-  char* err = nullptr;
-  int rc = sqlite3_exec(db, sql, nullptr, nullptr, &err);
-  if (rc != SQLITE_OK) {
-    std::string m = err ? err : sqlite3_errstr(rc);
-    sqlite3_free(err);
-    throw Fatal("index: " + m);
-  }
-}
-
-class Stmt {
- public:
-  Stmt(sqlite3* db, const char* sql) : m_db(db) {
-    if (sqlite3_prepare_v2(db, sql, -1, &m_s, nullptr) != SQLITE_OK) throw Fatal(std::string("index: ") + sqlite3_errmsg(db));
-  }
-  ~Stmt() { sqlite3_finalize(m_s); }
-  Stmt(const Stmt&) = delete;
-  Stmt& operator=(const Stmt&) = delete;
-
-  Stmt& bind(int i, std::string_view v) {
-    sqlite3_bind_text(m_s, i, v.data(), static_cast<int>(v.size()), SQLITE_TRANSIENT);
-    return *this;
-  }
-  Stmt& bind(int i, int64_t v) {
-    sqlite3_bind_int64(m_s, i, v);
-    return *this;
-  }
-  Stmt& bind_blob(int i, const void* p, size_t n) {
-    sqlite3_bind_blob(m_s, i, p, static_cast<int>(n), SQLITE_TRANSIENT);
-    return *this;
-  }
-  bool step() {
-    int rc = sqlite3_step(m_s);
-    if (rc == SQLITE_ROW) return true;
-    if (rc == SQLITE_DONE) return false;
-    throw Fatal(std::string("index: ") + sqlite3_errmsg(m_db));
-  }
-  void run() {
-    step();
-    reset();
-  }
-  void reset() {
-    sqlite3_reset(m_s);
-    sqlite3_clear_bindings(m_s);
-  }
-  std::string text(int col) const {
-    auto* p = reinterpret_cast<const char*>(sqlite3_column_text(m_s, col));
-    return p ? std::string(p, static_cast<size_t>(sqlite3_column_bytes(m_s, col))) : std::string();
-  }
-  // Valid until the next step() or reset().
-  std::string_view view(int col) const {
-    auto* p = reinterpret_cast<const char*>(sqlite3_column_text(m_s, col));
-    return p ? std::string_view(p, static_cast<size_t>(sqlite3_column_bytes(m_s, col))) : std::string_view();
-  }
-  double real(int col) const { return sqlite3_column_double(m_s, col); }
-  int64_t integer(int col) const { return sqlite3_column_int64(m_s, col); }
-
- private:
-  sqlite3* m_db;
-  sqlite3_stmt* m_s = nullptr;
-};
+using sqlite::exec;
+using sqlite::SqliteError;
+using sqlite::Stmt;
 
 // ---- text ----------------------------------------------------------------------------------
 
