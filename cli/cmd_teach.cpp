@@ -5,11 +5,17 @@
 #include <termios.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
+#include <chrono>
+#include <condition_variable>
 #include <csignal>
 #include <cstdio>
+#include <functional>
 #include <iostream>
 #include <iterator>
+#include <mutex>
+#include <thread>
 
 #include "cli/choice.h"
 #include "cli/commands.h"
@@ -78,7 +84,20 @@ std::string shown(const engine::Repo& repo, const std::string& p) {
   return p.starts_with(w) ? p.substr(w.size()) : p;
 }
 
-std::string turn_text(engine::Repo& repo, const engine::Session& s) {
+std::string prior_line(const engine::PriorResult& p) {
+  return "  " + p.result + "  " + p.skill + "  " + p.task + "  " + p.instruction + (p.result == "PASS" ? "" : "\n        " + p.reason) + "\n";
+}
+
+std::string prior_summary(const std::vector<engine::PriorResult>& prior) {
+  if (prior.empty()) return "earlier tasks: none yet\n";
+  int pass = 0;
+  for (const auto& p : prior) pass += p.result == "PASS";
+  return "earlier tasks with this version: " + std::to_string(pass) + " of " + std::to_string(prior.size()) + " pass\n";
+}
+
+// The turn as printed; `running`: its earlier tasks are still being re-run (the interactive loop
+// shows the turn first and their results as they arrive).
+std::string turn_text(engine::Repo& repo, const engine::Session& s, bool running = false) {
   const engine::Turn& t = s.turns.back();
   std::string x = "session " + s.id + ", turn " + std::to_string(t.number) + " (" + t.event + ")" +
                   (t.commit.empty() ? "" : " at " + short_oid(t.commit, 7)) + "\n";
@@ -111,14 +130,9 @@ std::string turn_text(engine::Repo& repo, const engine::Session& s) {
   } else {
     x += "\ncode:\n" + indent(now, "  ");
   }
-  if (t.prior.empty()) x += "\nearlier tasks: none yet\n";
-  else {
-    int pass = 0;
-    for (const auto& p : t.prior) pass += p.result == "PASS";
-    x += "\nearlier tasks with this version: " + std::to_string(pass) + " of " + std::to_string(t.prior.size()) + " pass\n";
-    for (const auto& p : t.prior)
-      x += "  " + p.result + "  " + p.skill + "  " + p.task + "  " + p.instruction + (p.result == "PASS" ? "" : "\n        " + p.reason) + "\n";
-  }
+  if (running) return x + "\nearlier tasks with this version: running…\n";
+  x += "\n" + prior_summary(t.prior);
+  for (const auto& p : t.prior) x += prior_line(p);
   return x;
 }
 
@@ -144,7 +158,8 @@ int show_session(engine::Repo& repo, const engine::Session& s, bool json) {
   return 0;
 }
 
-int interactive(engine::Repo& repo, Context& c, engine::Session s);
+using TurnFn = std::function<Result<engine::Session>()>;
+int interactive(engine::Repo& repo, Context& c, TurnFn first);
 
 template <typename F>
 int turn_command(const TeachOptions& o, bool need_llm, F f) {
@@ -183,15 +198,141 @@ int run_teach(const TeachOptions& o) {
     scene->scene = setup->scene;
     if (!o.json) note(scene_note(*setup));
   }
+  std::signal(SIGINT, SIG_DFL);
+  if (!o.no_input && !o.json && ::isatty(0) && ::isatty(1)) {
+    engine::Repo& r = *repo;
+    Context& cx = **c;
+    const engine::SceneSetup* su = setup ? &*setup : nullptr;
+    return interactive(r, cx, [&r, &cx, &o, sc = scene->scene, su] {
+      return engine::start_session(r, cx.ctx, o.skill, o.task, sc, o.seed, su);
+    });
+  }
+  std::signal(SIGINT, on_sigint);
   auto s = engine::start_session(*repo, (*c)->ctx, o.skill, o.task, scene->scene, o.seed, setup ? &*setup : nullptr);
   std::signal(SIGINT, SIG_DFL);
   if (!s) return report(s.error());
   print_warnings(*repo);
-  if (!o.no_input && !o.json && ::isatty(0) && ::isatty(1)) return interactive(*repo, **c, std::move(*s));
   show_session(*repo, *s, o.json);
   if (!o.json) note("session " + s->id + " is open: 'skl accept', 'skl correct TEXT', 'skl retry', 'skl back N', 'skl abandon'");
   return 0;
 }
+
+// ---- a turn in the background ----
+
+// One engine turn on a worker thread, for the interactive loop: the turn is shown as soon as its
+// rollouts are done, its earlier tasks' results are printed as they arrive while the prompt waits
+// for a key, and a choice made before they are all in waits for them (the engine commits the turn,
+// with those results, only then; a kill at any moment leaves the session as it was). Only this
+// object's thread touches the repository and the runtime until finish() returns.
+class BackgroundTurn {
+ public:
+  BackgroundTurn(engine::TeachContext& ctx, std::function<Result<engine::Session>()> f) : m_ctx(ctx), m_progress(ctx.progress) {
+    ctx.on_rollouts = [this](const engine::Session& s, const engine::Turn& t) {
+      engine::Session preview = s;
+      preview.turns.push_back(t);
+      std::lock_guard<std::mutex> l(m_mutex);
+      m_preview = std::move(preview);
+      m_shown = true;
+      m_cv.notify_all();
+    };
+    ctx.on_prior = [this](const engine::PriorResult& p) {
+      std::lock_guard<std::mutex> l(m_mutex);
+      m_arrived.push_back(p);
+      m_cv.notify_all();
+    };
+    // Once the turn is on the screen, progress lines would only break into the prompt.
+    ctx.progress = [this](const std::string& line) {
+      bool shown;
+      {
+        std::lock_guard<std::mutex> l(m_mutex);
+        shown = m_shown;
+      }
+      if (!shown && m_progress) m_progress(line);
+    };
+    m_thread = std::thread([this, f = std::move(f)] {
+      Result<engine::Session> r = Error::failed("the turn did not run");
+      try {
+        r = f();
+      } catch (const std::exception& e) {
+        r = Error::failed(std::string("the turn failed: ") + e.what());
+      }
+      std::lock_guard<std::mutex> l(m_mutex);
+      m_result.emplace(std::move(r));
+      m_cv.notify_all();
+    });
+  }
+  ~BackgroundTurn() { join(); }
+  BackgroundTurn(const BackgroundTurn&) = delete;
+  BackgroundTurn& operator=(const BackgroundTurn&) = delete;
+
+  // Waits until the turn can be shown or has ended; the preview when it can be shown.
+  std::optional<engine::Session> wait_shown() {
+    std::unique_lock<std::mutex> l(m_mutex);
+    m_cv.wait(l, [&] { return m_shown || m_result; });
+    return m_shown ? m_preview : std::nullopt;
+  }
+  bool ended() {
+    std::lock_guard<std::mutex> l(m_mutex);
+    return m_result.has_value();
+  }
+  // What arrived since the last call, as text for stdout: results, then (once ended) the summary
+  // and the turn's commit.
+  std::string take_text() {
+    std::lock_guard<std::mutex> l(m_mutex);
+    std::string x;
+    for (const auto& p : m_arrived) {
+      x += prior_line(p);
+      m_printed.push_back(p.task);
+    }
+    m_arrived.clear();
+    if (m_result && !m_summarised && m_shown) {
+      m_summarised = true;
+      if (*m_result) {
+        const engine::Turn& t = (*m_result)->turns.back();
+        for (const auto& p : t.prior)  // anything not reported as it arrived (a run that failed as a whole)
+          if (std::find(m_printed.begin(), m_printed.end(), p.task) == m_printed.end() || p.task.empty()) x += prior_line(p);
+        x += prior_summary(t.prior) + "turn " + std::to_string(t.number) + " recorded at " + short_oid(t.commit, 7) + "\n";
+      }
+    }
+    return x;
+  }
+  // Waits for the end, printing what arrives; the turn's result.
+  Result<engine::Session> finish() {
+    for (;;) {
+      {
+        std::unique_lock<std::mutex> l(m_mutex);
+        m_cv.wait(l, [&] { return !m_arrived.empty() || m_result; });
+      }
+      bool done = ended();
+      std::string x = take_text();
+      if (!x.empty()) {
+        out(x);
+        std::fflush(stdout);
+      }
+      if (done) break;
+    }
+    join();
+    return std::move(*m_result);
+  }
+
+ private:
+  void join() {
+    if (m_thread.joinable()) m_thread.join();
+    m_ctx.on_rollouts = nullptr;
+    m_ctx.on_prior = nullptr;
+    m_ctx.progress = m_progress;
+  }
+  engine::TeachContext& m_ctx;
+  std::function<void(const std::string&)> m_progress;
+  std::mutex m_mutex;
+  std::condition_variable m_cv;
+  bool m_shown = false, m_summarised = false;
+  std::optional<engine::Session> m_preview;
+  std::vector<engine::PriorResult> m_arrived;
+  std::vector<std::string> m_printed;
+  std::optional<Result<engine::Session>> m_result;
+  std::thread m_thread;
+};
 
 // ---- the interactive loop's input ----
 
@@ -270,8 +411,19 @@ bool stdin_is_terminal() {
 // The next choice: one key on a terminal (non-canonical, restored before returning), else one
 // line as before ("c leave a 1 cm gap"). A choice that needs words or a number asks for them on
 // a line of their own.
-LineChoice read_choice() {
+LineChoice read_choice(BackgroundTurn* pending) {
   if (!stdin_is_terminal()) {
+    if (pending) {  // no key to wait for in parallel: the turn's results first
+      if (!pending->ended()) note("waiting for the earlier tasks…");
+      while (!pending->ended()) {
+        std::string x = pending->take_text();
+        if (!x.empty()) out(x);
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      }
+      std::string x = pending->take_text();
+      if (!x.empty()) out(x);
+      std::fflush(stdout);
+    }
     std::fprintf(stderr, "%s > ", choices_line());
     std::fflush(stderr);
     std::string line;
@@ -284,6 +436,18 @@ LineChoice read_choice() {
     int key;
     {
       KeyMode raw(0);
+      // While the key is awaited, what the background turn reports is printed above the prompt.
+      struct pollfd pfd {0, POLLIN, 0};
+      while (pending && ::poll(&pfd, 1, 100) == 0) {
+        std::string x = pending->take_text();
+        if (x.empty()) continue;
+        std::fprintf(stderr, "\r\033[K");
+        std::fflush(stderr);
+        out(x);
+        std::fflush(stdout);
+        std::fprintf(stderr, "%s > ", choices_line());
+        std::fflush(stderr);
+      }
       key = read_byte(0);
       if (key == 27) drain_pending(0);
     }
@@ -315,14 +479,48 @@ std::string read_arg(const LineChoice& lc) {
   return a;
 }
 
-int interactive(engine::Repo& repo, Context& c, engine::Session s) {
+int interactive(engine::Repo& repo, Context& c, TurnFn first) {
+  std::optional<engine::Session> s;
+  std::unique_ptr<BackgroundTurn> pending = std::make_unique<BackgroundTurn>(c.ctx, std::move(first));
+  // The pending turn's end: its session, or its error reported (the choice made meanwhile is
+  // dropped, since the turn it was made on was not recorded).
+  int failed_rc = 1;
+  auto settle = [&]() -> bool {
+    if (!pending) return true;
+    if (!pending->ended()) note("waiting for the earlier tasks…");
+    auto r = pending->finish();
+    pending.reset();
+    if (!r) {
+      failed_rc = report(r.error());
+      return false;
+    }
+    print_warnings(repo);
+    s = std::move(*r);
+    return true;
+  };
   for (;;) {
-    out(turn_text(repo, s));
+    if (pending) {
+      auto preview = pending->wait_shown();
+      if (preview) {
+        out(turn_text(repo, *preview, true));
+        std::fflush(stdout);
+      } else {
+        if (!settle() && !s) return failed_rc;  // the first turn failed: there is no session
+        if (s) out(turn_text(repo, *s));
+      }
+    } else {
+      out(turn_text(repo, *s));
+    }
+    std::fflush(stdout);
     LineChoice lc;
-    do lc = read_choice();
+    do lc = read_choice(pending.get());
     while (lc.choice == Choice::none);
+    if (!settle()) {
+      if (!s) return failed_rc;
+      continue;
+    }
     if (lc.choice == Choice::quit) {
-      note("session " + s.id + " stays open; continue with 'skl correct', 'skl accept' …");
+      note("session " + s->id + " stays open; continue with 'skl correct', 'skl accept' …");
       return 0;
     }
     if (lc.choice == Choice::unknown || lc.choice == Choice::help) {
@@ -331,7 +529,7 @@ int interactive(engine::Repo& repo, Context& c, engine::Session s) {
       continue;
     }
     std::string arg = read_arg(lc);
-    Result<engine::Session> next = Error::invalid("unknown choice");
+    TurnFn next;
     switch (lc.choice) {
       case Choice::accept: {
         auto a = engine::accept(repo, c.ctx, false);
@@ -348,12 +546,12 @@ int interactive(engine::Repo& repo, Context& c, engine::Session s) {
         out("[" + short_oid(a->commit.commit, 7) + "] " + a->commit.subject + "\n");
         return 0;
       }
-      case Choice::correct: next = engine::correct(repo, c.ctx, arg); break;
-      case Choice::retry: next = engine::retry(repo, c.ctx); break;
-      case Choice::hint: next = engine::hint(repo, c.ctx, arg); break;
-      case Choice::rerun: next = engine::rerun(repo, c.ctx); break;
-      case Choice::back: next = engine::back(repo, c.ctx, std::atoi(arg.c_str())); break;
-      case Choice::pick: next = engine::pick(repo, c.ctx, std::atoi(arg.c_str())); break;
+      case Choice::correct: next = [&repo, &c, arg] { return engine::correct(repo, c.ctx, arg); }; break;
+      case Choice::retry: next = [&repo, &c] { return engine::retry(repo, c.ctx); }; break;
+      case Choice::hint: next = [&repo, &c, arg] { return engine::hint(repo, c.ctx, arg); }; break;
+      case Choice::rerun: next = [&repo, &c] { return engine::rerun(repo, c.ctx); }; break;
+      case Choice::back: next = [&repo, &c, n = std::atoi(arg.c_str())] { return engine::back(repo, c.ctx, n); }; break;
+      case Choice::pick: next = [&repo, &c, n = std::atoi(arg.c_str())] { return engine::pick(repo, c.ctx, n); }; break;
       case Choice::abandon: {
         auto a = engine::abandon(repo, arg);
         if (!a) report(a.error());
@@ -362,8 +560,7 @@ int interactive(engine::Repo& repo, Context& c, engine::Session s) {
       }
       default: break;
     }
-    if (!next) report(next.error());
-    else s = std::move(*next);
+    if (next) pending = std::make_unique<BackgroundTurn>(c.ctx, std::move(next));
   }
 }
 

@@ -273,12 +273,15 @@ std::string outcome_text(const Candidate& c) {
 }
 
 // The prior tasks of the skill (and its callers) with this version.
-std::vector<PriorResult> prior_results(Repo& repo, const Session& s, const std::string& source) {
+std::vector<PriorResult> prior_results(Repo& repo, const Session& s, const std::string& source,
+                                       const std::function<void(const PriorResult&)>& on_prior = {}) {
   TestOptions o;
   o.rev = s.base_commit;
   o.skills = {s.skill};
   o.skill_sources = {{s.skill, source}};
   o.jobs = 0;
+  if (on_prior)
+    o.on_result = [&](const TaskResult& r) { on_prior({r.task_id, r.instruction, r.skill, std::string(to_string(r.outcome)), r.reason}); };
   std::vector<PriorResult> out;
   auto run = run_tests(repo, o);
   if (!run) {
@@ -313,8 +316,9 @@ Status finish_turn(Repo& repo, TeachContext& ctx, const Session& s, Turn& t) {
       c = fixed;
     }
   }
+  if (ctx.on_rollouts) ctx.on_rollouts(s, t);
   if (ctx.progress) ctx.progress("running the skill's earlier tasks…");
-  t.prior = prior_results(repo, s, t.current().skill_source);
+  t.prior = prior_results(repo, s, t.current().skill_source, ctx.on_prior);
   return ok();
 }
 
@@ -773,8 +777,9 @@ Result<Session> pick(Repo& repo, TeachContext& ctx, int candidate) {
   t.chosen = candidate - 1;
   t.transcript = Json::object();
   t.commit.clear();
+  if (ctx.on_rollouts) ctx.on_rollouts(s, t);
   if (ctx.progress) ctx.progress("running the skill's earlier tasks…");
-  t.prior = prior_results(repo, s, t.current().skill_source);
+  t.prior = prior_results(repo, s, t.current().skill_source, ctx.on_prior);
   SKL_TRY_STATUS(commit_turn(repo, s, t, "", "", false));
   s.turns.push_back(std::move(t));
   return s;

@@ -72,6 +72,14 @@ struct TeachContext {
   int bug_fix_attempts = 1;         // automatic bug-fix requests after an exception
   std::string pictures_dir;         // where turn pictures go (DIR/<session>/turn-N/); empty: none
   std::function<void(const std::string&)> progress;  // one line at a time, for stderr
+  // For a front end that shows a turn while its earlier tasks run (SPEC §8): on_rollouts is called
+  // once the turn's rollouts are done, before the earlier tasks are re-run and before the turn is
+  // committed (`turn.prior` and `turn.commit` are still empty; `session` is the session before
+  // this turn); then on_prior once per earlier task as its result arrives. Both are called from
+  // the thread running the turn; the call returns only after the turn, with those results, is
+  // committed. Unset: nothing is reported early.
+  std::function<void(const Session& session, const Turn& turn)> on_rollouts;
+  std::function<void(const PriorResult&)> on_prior;
 };
 
 // A scene set up from words (SPEC §8): the task_setup prompt, the answer parsed strictly into a

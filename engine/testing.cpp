@@ -374,6 +374,7 @@ Result<TestRun> run_tests(Repo& repo, const TestOptions& o) {
             ++run.cached;
             ++done;
             if (o.progress) o.progress(done, static_cast<int>(scope.size()), run.cached, tr.task_id);
+            if (o.on_result) o.on_result(tr);
             continue;
           }
         }
@@ -470,6 +471,7 @@ Result<TestRun> run_tests(Repo& repo, const TestOptions& o) {
         write_file_atomic(cache_dir + tr.cache_key + ".json", format::canonical(to_json(tr)));
         ++done;
         if (o.progress) o.progress(done, static_cast<int>(scope.size()), run.cached, tr.task_id);
+        if (o.on_result) o.on_result(tr);
       }
     }
   }

@@ -20,6 +20,7 @@
 namespace skl::engine {
 
 enum class Outcome { pass, fail, flaky, error, skip };
+struct TaskResult;
 std::string_view to_string(Outcome o);  // PASS FAIL FLAKY ERROR SKIP
 
 struct TestOptions {
@@ -38,6 +39,8 @@ struct TestOptions {
   std::string artifacts_dir;        // pictures of failing tasks go to DIR/<task-id>/ (empty: none)
   // Called after each task finishes (from the calling thread): done, total, cached so far.
   std::function<void(int done, int total, int cached, const std::string& last)> progress;
+  // Called with each task's result as it is known (from the calling thread, with progress).
+  std::function<void(const TaskResult&)> on_result;
 };
 
 struct TrialResult {

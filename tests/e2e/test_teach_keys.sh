@@ -22,10 +22,12 @@ by = {{o.color: o for o in objs}}
 {task}
 ```
 '''
-T1 = 'place_next_to(by["red"], by["blue"])'
+# The busy loop makes the task, once accepted, slow enough as an earlier task that the loop shows
+# the turn while it still runs.
+T1 = '_ = sum(range(50_000_000))\nplace_next_to(by["red"], by["blue"])'
 steps = [
-  {"match": "The user's correction: leave only a 1 cm gap", "content": answer(0.01, "keyed-fix", T1)},
-  {"match": "Task: put the red block right of the blue block", "content": answer(0.05, "keyed-first", T1), "repeat": 3},
+  {"match": "The user's correction: leave only a 1 cm gap", "content": answer(0.01, "keyed-fix", T1), "repeat": 3},
+  {"match": "Task: put the red block right of the blue block", "content": answer(0.05, "keyed-first", T1), "repeat": 5},
 ]
 json.dump({"steps": steps}, open(sys.argv[1], "w"))
 PY
@@ -74,7 +76,7 @@ def restored():
     if now != before: sys.exit(f"FAIL: the terminal's settings were not restored: {before} -> {now}")
 prompt = "[?] help > "
 expect("turn 1 (generate)")
-expect(prompt)
+shown = expect(prompt)
 time.sleep(0.3)
 if lflag() & (termios.ICANON | termios.ECHO): sys.exit("FAIL: the prompt does not read single keys (ICANON or ECHO on)")
 if scenario == "keys":
@@ -94,6 +96,8 @@ if scenario == "keys":
     if p.wait(60) != 0: sys.exit(f"FAIL: skl exited {p.returncode} after q")
     restored()
 elif scenario == "sigint":
+    expect("turn 1 recorded at"); expect(prompt)  # the turn is committed: interrupt at the prompt itself
+    time.sleep(0.2)
     p.send_signal(signal.SIGINT)
     if p.wait(60) != -signal.SIGINT: sys.exit(f"FAIL: skl ended with {p.returncode}, not by SIGINT")
     restored()
@@ -102,6 +106,27 @@ elif scenario == "ctrl-d":
     expect("stays open")
     if p.wait(60) != 0: sys.exit(f"FAIL: skl exited {p.returncode} at the end of input")
     restored()
+elif scenario == "background":
+    # The turn is on the screen while its earlier task runs; q waits for it, which is committed.
+    if "earlier tasks with this version: running…" not in shown or "PASS" in shown:
+        sys.exit(f"FAIL: the turn was not shown before its earlier tasks ran:\n{shown}")
+    os.write(master, b"q")
+    rest = expect("stays open")
+    for a, b in [("PASS  place_next_to", "earlier tasks with this version: 1 of 1 pass"),
+                 ("earlier tasks with this version: 1 of 1 pass", "turn 1 recorded at"),
+                 ("turn 1 recorded at", "stays open")]:
+        if a not in rest or b not in rest or rest.index(a) > rest.index(b):
+            sys.exit(f"FAIL: expected {a!r} before {b!r}:\n{rest}")
+    if p.wait(60) != 0: sys.exit(f"FAIL: skl exited {p.returncode}")
+    restored()
+elif scenario == "kill":
+    # Killed while a later turn's earlier tasks run: nothing of that turn is recorded.
+    expect("turn 1 recorded at"); expect(prompt)
+    os.write(master, b"c"); expect("correction: ")
+    time.sleep(0.2)
+    os.write(master, b"leave only a 1 cm gap\n")
+    expect("turn 2 (correct)"); expect("running…")
+    p.kill(); p.wait(60)
 print("ok")
 PY
 
@@ -120,3 +145,18 @@ contains "$OUT" "turn 1  generate  ran" "the session interrupted at the prompt k
 run /usr/bin/python3 "$SANDBOX/drive.py" ctrl-d
 [ "$RC" -eq 0 ] || fail "ctrl-d: $OUT $ERR"
 equals "$(git for-each-ref refs/skl/sessions/ | wc -l | tr -d ' ')" "3"
+
+# ---- the earlier tasks run while the turn is read ----
+expect_ok skl accept
+run /usr/bin/python3 "$SANDBOX/drive.py" background
+[ "$RC" -eq 0 ] || fail "background: $OUT $ERR"
+expect_ok skl status
+contains "$OUT" "turn 1  generate  ran, prior 1/1" "the turn's commit holds its earlier tasks' results"
+run /usr/bin/python3 "$SANDBOX/drive.py" kill
+[ "$RC" -eq 0 ] || fail "kill: $OUT $ERR"
+expect_ok skl fsck
+expect_ok skl status
+equals "$(grep -c '^  turn ' <<<"$OUT")" "1" "the killed turn added nothing"
+expect_ok skl correct "leave only a 1 cm gap"
+contains "$OUT" "turn 2 (correct)" "the session goes on after the kill"
+contains "$OUT" "earlier tasks with this version: 0 of 1 pass" "its 1 cm gap fails the accepted 5 cm task"
