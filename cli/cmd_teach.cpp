@@ -500,7 +500,12 @@ int interactive(engine::Repo& repo, Context& c, TurnFn first) {
   };
   for (;;) {
     if (pending) {
+      // Until the turn can be shown, Ctrl-C cancels it as it does outside the loop: the LLM call
+      // ends as "interrupted", nothing is recorded, and the loop goes on from the turn before.
+      std::signal(SIGINT, on_sigint);
       auto preview = pending->wait_shown();
+      std::signal(SIGINT, SIG_DFL);
+      engine::llm_interrupt_flag().store(false);  // consumed, or pressed too late to matter
       if (preview) {
         out(turn_text(repo, *preview, true));
         std::fflush(stdout);

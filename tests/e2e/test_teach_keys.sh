@@ -26,8 +26,10 @@ by = {{o.color: o for o in objs}}
 # the turn while it still runs.
 T1 = '_ = sum(range(50_000_000))\nplace_next_to(by["red"], by["blue"])'
 steps = [
+  {"match": "The user's correction: take all the time you need", "fault": "delay", "seconds": 60,
+   "content": answer(0.02, "too-late", T1)},
   {"match": "The user's correction: leave only a 1 cm gap", "content": answer(0.01, "keyed-fix", T1), "repeat": 3},
-  {"match": "Task: put the red block right of the blue block", "content": answer(0.05, "keyed-first", T1), "repeat": 5},
+  {"match": "Task: put the red block right of the blue block", "content": answer(0.05, "keyed-first", T1), "repeat": 6},
 ]
 json.dump({"steps": steps}, open(sys.argv[1], "w"))
 PY
@@ -101,6 +103,21 @@ elif scenario == "sigint":
     p.send_signal(signal.SIGINT)
     if p.wait(60) != -signal.SIGINT: sys.exit(f"FAIL: skl ended with {p.returncode}, not by SIGINT")
     restored()
+elif scenario == "interrupt":
+    # Ctrl-C while the LLM answers a correction: that turn is cancelled, the loop goes on.
+    expect("turn 1 recorded at"); expect(prompt)
+    os.write(master, b"c"); expect("correction: ")
+    time.sleep(0.2)
+    os.write(master, b"take all the time you need\n")
+    time.sleep(1.5)
+    p.send_signal(signal.SIGINT)
+    out = expect("interrupted", timeout=20)
+    expect(prompt, timeout=20)
+    if p.poll() is not None: sys.exit(f"FAIL: skl ended ({p.returncode}) instead of going on")
+    os.write(master, b"q")
+    expect("stays open")
+    if p.wait(60) != 0: sys.exit(f"FAIL: skl exited {p.returncode} after q")
+    restored()
 elif scenario == "ctrl-d":
     os.write(master, b"\x04")                     # Ctrl-D, end of input: as q
     expect("stays open")
@@ -145,6 +162,14 @@ contains "$OUT" "turn 1  generate  ran" "the session interrupted at the prompt k
 run /usr/bin/python3 "$SANDBOX/drive.py" ctrl-d
 [ "$RC" -eq 0 ] || fail "ctrl-d: $OUT $ERR"
 equals "$(git for-each-ref refs/skl/sessions/ | wc -l | tr -d ' ')" "3"
+
+run /usr/bin/python3 "$SANDBOX/drive.py" interrupt
+[ "$RC" -eq 0 ] || fail "interrupt: $OUT $ERR"
+expect_ok skl fsck
+expect_ok skl status
+contains "$OUT" "turn 1  generate  ran" "the interrupted correction leaves the session"
+not_contains "$OUT" "take all the time you need" "an interrupted turn is not recorded"
+equals "$(git for-each-ref refs/skl/sessions/ | wc -l | tr -d ' ')" "4"
 
 # ---- the earlier tasks run while the turn is read ----
 expect_ok skl accept
