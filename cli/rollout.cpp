@@ -11,6 +11,14 @@ namespace skl::cli {
 
 namespace fs = std::filesystem;
 
+namespace {
+// A scene file that is not there: one word with a slash or a .json ending. Words with a slash in
+// them ("the left/right halves") are a description, not a path.
+bool looks_like_path(const std::string& arg) {
+  return arg.find_first_of(" \t\n") == std::string::npos && (arg.find('/') != std::string::npos || arg.ends_with(".json"));
+}
+}  // namespace
+
 Result<format::Scene> load_scene(const std::string& arg, engine::Repo* repo, std::uint64_t seed) {
   std::error_code ec;
   std::string path;
@@ -21,8 +29,7 @@ Result<format::Scene> load_scene(const std::string& arg, engine::Repo* repo, std
     SKL_TRY(format::Json j, format::parse_json(text, path == "-" ? "<stdin>" : path));
     return format::scene_from_json(j, path == "-" ? "<stdin>" : path);
   }
-  bool looks_like_path = arg.find('/') != std::string::npos || arg.ends_with(".json");
-  if (looks_like_path) return Error::not_found("no scene file '" + arg + "'", "give a scene file, a saved scene's name, or a spec such as \"3 red blocks\"");
+  if (looks_like_path(arg)) return Error::not_found("no scene file '" + arg + "'", "give a scene file, a saved scene's name, or a spec such as \"3 red blocks\"");
   auto spec = sim::scene_from_spec(arg, seed);
   if (!spec)
     return Error::not_found("'" + arg + "' is not a scene file" + std::string(repo ? ", a saved scene" : "") +
@@ -35,9 +42,9 @@ Result<SceneArg> scene_arg(const std::string& arg, engine::Repo* repo, std::uint
   auto scene = load_scene(arg, repo, seed);
   if (scene) return SceneArg{std::move(*scene), false};
   std::error_code ec;
-  bool looks_like_path = arg == "-" || arg.find('/') != std::string::npos || arg.ends_with(".json") || fs::exists(arg, ec);
+  bool path = arg == "-" || looks_like_path(arg) || fs::exists(arg, ec);
   bool words = arg.find_first_not_of(" \t\n") != std::string::npos;
-  if (looks_like_path || !words || sim::looks_like_spec(arg) || scene.error().kind != ErrorKind::not_found) return scene.error();
+  if (path || !words || sim::looks_like_spec(arg) || scene.error().kind != ErrorKind::not_found) return scene.error();
   return SceneArg{{}, true};
 }
 std::string scene_note(const engine::SceneSetup& setup) {

@@ -1,6 +1,7 @@
 # --scene in words: not a file, a saved scene or a compact spec, so skl teach and skl run send it
 # through the task_setup prompt; the answer is parsed strictly (a spec or every object), validated,
-# re-asked once when malformed, and recorded with the turn; a malformed spec stays an error.
+# re-asked once when malformed, and recorded with the turn; a malformed spec stays an error, and
+# words with a slash in them are words, not a missing file.
 source "$(dirname "$0")/lib.sh"
 export XDG_CONFIG_HOME="$SANDBOX/xdg"
 unset SKL_LLM_MODEL SKL_LLM_BASE_URL SKL_LLM_API_KEY OPENAI_API_KEY SKL_EMBED_MODEL SKL_LLM_PROVIDER SKL_LLM_CASSETTE SKL_LLM_TIMEOUT_SEC
@@ -32,7 +33,7 @@ steps = [
    "content": "The scene:\n```json\n" + json.dumps(scene) + "\n```\n"},
   {"match": "Task: put the red block right of the blue block", "content": code},
   # skl run: prose first, then a spec after the re-ask
-  {"match": "The scene: two blocks, a red and a blue one, anywhere", "content": "A red block and a blue block."},
+  {"match": "The scene: two blocks, a red and a blue one, left/right anywhere", "content": "A red block and a blue block."},
   {"match": "Your answer could not be used:\n- The answer is not JSON", "content": "```json\n{\"spec\": \"1 red block, 1 blue block\"}\n```"},
   # unusable twice: a clear error, nothing recorded
   {"match": "The scene: something impossible", "content": "{\"spec\": \"4 purpel blocks\"}"},
@@ -84,7 +85,7 @@ equals "$(jq_ 'print(sorted(o["id"] for o in d["scene"]["objects"]))')" "['blue_
 
 # ---- skl run: prose, one re-ask naming the problem, then a spec ----
 snapshot_repo
-expect_ok skl run "put the red block right of the blue one" --scene "two blocks, a red and a blue one, anywhere" --seed 5 --json
+expect_ok skl run "put the red block right of the blue one" --scene "two blocks, a red and a blue one, left/right anywhere" --seed 5 --json
 equals "$(jq_ 'print(d["ok"], d["scene_setup"]["spec"], len(d["scene_setup"]["answers"]), len(d["scene_setup"]["reasks"]))')" \
   "True 1 red block, 1 blue block 2 1"
 contains "$(jq_ 'print(d["scene_setup"]["reasks"][0])')" "The answer is not JSON"
