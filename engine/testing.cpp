@@ -15,6 +15,7 @@
 #include "engine/tasks.h"
 #include "repo_format/sha256.h"
 #include "repo_format/message.h"
+#include "runtime/identity.h"
 #include "runtime/runtime.h"
 #include "sim/pictures.h"
 #include "sim/world.h"
@@ -109,7 +110,8 @@ Json code_error_json(const runtime::CodeError& e) {
 }
 
 // Everything a trial's outcome depends on, hashed: the task record, the sources of every skill
-// the code can reach, the simulator's and the oracle's versions and the run's settings.
+// the code can reach, the simulator's and the oracle's versions, what the runtime runs on (its
+// build, Python, numpy and scipy) and the run's settings.
 std::string cache_key(const format::Task& task, const std::map<std::string, std::string>& sources,
                       const std::map<std::string, std::vector<std::string>>& calls, const std::string& skill_name,
                       const TestOptions& o, const Tolerances& tol) {
@@ -124,8 +126,10 @@ std::string cache_key(const format::Task& task, const std::map<std::string, std:
   }
   Json skills = Json::object();
   for (const auto& n : reach) skills[n] = sources.at(n);
+  static const std::string runtime = runtime::runtime_identity();
   Json key = {{"oracle", k_oracle_version},
               {"simulator", sim::k_simulator_version},
+              {"runtime", runtime},
               {"task", format::to_json(task)},
               {"skills", skills},
               {"trials", o.trials},

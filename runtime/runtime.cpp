@@ -19,6 +19,7 @@
 #include <regex>
 
 #include "repo_format/sha256.h"
+#include "runtime/identity.h"
 #include "runtime/protocol.h"
 
 
@@ -299,6 +300,27 @@ Runtime::Runtime(Runtime&&) noexcept = default;
 Runtime& Runtime::operator=(Runtime&&) noexcept = default;
 Runtime::~Runtime() = default;
 
+std::string runtime_identity(const std::string& executable) {
+  std::string exe = executable.empty() ? find_runtime_executable() : executable;
+  std::string id;
+  auto add = [&id](const std::string& path) {
+    std::error_code ec;
+    auto real = std::filesystem::canonical(path, ec);
+    struct stat st{};
+    id += (ec ? path : real.string()) + '=';
+    if (!ec && ::stat(real.c_str(), &st) == 0)
+      id += std::to_string(st.st_dev) + ':' + std::to_string(st.st_ino) + ':' + std::to_string(st.st_size) + ':' +
+            std::to_string(st.st_mtim.tv_sec) + '.' + std::to_string(st.st_mtim.tv_nsec);
+    id += '\n';
+  };
+  add(exe);
+  add("/usr/bin/python3");  // the interpreter the runtime embeds, upgraded with its library
+  for (const char* dir : {"/usr/lib/python3/dist-packages", "/usr/lib/python3/dist-packages/numpy",
+                          "/usr/lib/python3/dist-packages/scipy"})
+    add(dir);  // a directory's mtime moves when a package upgrade replaces its files
+  return id;
+}
+
 namespace {
 
 // A trimmed environment for skl-runtime: skill code must not see skl's (API keys live there).
@@ -334,19 +356,11 @@ double daemon_idle_sec(const RuntimeOptions& opts) {
   return 600;
 }
 
-// The persistent runtime's socket for this skl-runtime: its identity (path, inode, size, mtime)
-// and that of Debian's Python packages are in the name, so a rebuilt runtime or an upgraded numpy
-// gets a daemon of its own and the old one idles out. The directory is the user's alone, checked.
+// The persistent runtime's socket for this skl-runtime: what it runs on is in the name, so a
+// rebuilt runtime or an upgraded numpy gets a daemon of its own and the old one idles out. The
+// directory is the user's alone, checked.
 std::optional<std::string> daemon_socket(const std::string& exe) {
-  struct stat st{}, pk{};
-  std::error_code ec;
-  auto real = std::filesystem::canonical(exe, ec);
-  if (ec || ::stat(real.c_str(), &st) != 0) return std::nullopt;
-  ::stat("/usr/lib/python3/dist-packages", &pk);
-  std::string key = real.string() + '\n' + std::to_string(st.st_dev) + ':' + std::to_string(st.st_ino) + ':' +
-                    std::to_string(st.st_size) + ':' + std::to_string(st.st_mtim.tv_sec) + '.' +
-                    std::to_string(st.st_mtim.tv_nsec) + '\n' + std::to_string(pk.st_mtim.tv_sec) + '.' +
-                    std::to_string(pk.st_mtim.tv_nsec);
+  std::string key = runtime_identity(exe);
   std::string dir;
   if (const char* xdg = std::getenv("XDG_RUNTIME_DIR"); xdg && *xdg == '/') dir = std::string(xdg) + "/skl";
   else dir = "/tmp/skl-" + std::to_string(::getuid());

@@ -109,6 +109,17 @@ equals "$(grep -c '(cached)' <<<"$OUT")" "8" "every line cached"
 # --no-cache runs them again.
 expect_ok skl test --no-cache --json
 equals "$(jq_ 'print(d["rollouts"], d["cached"])')" "8 0"
+# Another runtime build is another key (a copy of skl-runtime stands for one): everything runs
+# again, once.
+cp "$(dirname "$SKL")/skl-runtime" "$SANDBOX/skl-runtime"
+export SKL_RUNTIME="$SANDBOX/skl-runtime"
+expect_ok skl test --json
+equals "$(jq_ 'print(d["rollouts"], d["cached"], d["summary"]["passed"])')" "8 0 8" "a new runtime re-runs every task"
+expect_ok skl test --json
+equals "$(jq_ 'print(d["rollouts"], d["cached"])')" "0 8"
+unset SKL_RUNTIME
+expect_ok skl test --json
+equals "$(jq_ 'print(d["rollouts"], d["cached"])')" "0 8" "the first runtime's results are still there"
 
 # Scope: stack_on alone; place_at with its callers.
 expect_ok skl test stack_on --json
