@@ -26,6 +26,30 @@ _run_cleanup() {
   if [ $rc -eq 0 ]; then rm -rf "$SANDBOX"; else echo "sandbox kept: $SANDBOX" >&2; fi
 }
 trap _run_cleanup EXIT
+
+# The loopback LLM server (tests/support/llm_server.py: the OpenAI protocol, scripted answers,
+# injected faults) on DIR/script.json, logging each request to DIR/requests.jsonl.
+# start_llm_server DIR stops the one before, sets SERVER (its pid) and LLM_URL (its /v1 base URL);
+# stop_llm_server stops it, as the end of the test does.
+SERVER=
+stop_llm_server() {
+  [ -n "$SERVER" ] || return 0
+  kill "$SERVER" 2>/dev/null || true
+  wait "$SERVER" 2>/dev/null || true
+  SERVER=
+}
+on_exit stop_llm_server
+start_llm_server() {
+  stop_llm_server
+  local dir=$1
+  rm -f "$dir/port"
+  /usr/bin/python3 "$SKL_SOURCE_DIR/tests/support/llm_server.py" --script "$dir/script.json" --port 0 \
+    --port-file "$dir/port" --log "$dir/requests.jsonl" &
+  SERVER=$!
+  for _ in $(seq 100); do [ -f "$dir/port" ] && break; sleep 0.05; done
+  [ -f "$dir/port" ] || fail "llm_server.py did not start ($dir)"
+  LLM_URL="http://127.0.0.1:$(cat "$dir/port")/v1"
+}
 cd "$SANDBOX"
 
 skl() { "$SKL" "$@"; }

@@ -17,24 +17,12 @@ export SKL_LLM_MODEL=m1
 
 # serve NAME SCRIPT: a fresh server answering from SCRIPT (JSON); sets SKL_LLM_BASE_URL and LOG.
 SERVER=
-stop_server() {
-  [ -n "$SERVER" ] || return 0
-  kill "$SERVER" 2>/dev/null || true
-  wait "$SERVER" 2>/dev/null || true
-  SERVER=
-}
-on_exit stop_server
 serve() {
-  stop_server
   local dir="$SANDBOX/server-$1"
   mkdir -p "$dir"
   printf '%s\n' "$2" >"$dir/script.json"
-  /usr/bin/python3 "$SKL_SOURCE_DIR/tests/support/llm_server.py" --script "$dir/script.json" --port 0 \
-    --port-file "$dir/port" --log "$dir/requests.jsonl" &
-  SERVER=$!
-  for _ in $(seq 100); do [ -f "$dir/port" ] && break; sleep 0.05; done
-  [ -f "$dir/port" ] || fail "llm_server.py did not start ($1)"
-  SKL_LLM_BASE_URL="http://127.0.0.1:$(cat "$dir/port")/v1"
+  start_llm_server "$dir"
+  SKL_LLM_BASE_URL="$LLM_URL"
   export SKL_LLM_BASE_URL
   LOG="$dir/requests.jsonl"
 }
@@ -118,7 +106,7 @@ contains "$OUT" "chat         m1: unusable: access denied by $SKL_LLM_BASE_URL (
 equals "$(attempts)" "1" "attempts on 403"
 
 # --- Nothing listening: connection refused, retried, then a clear message.
-stop_server
+stop_llm_server
 port=$(free_port)
 LOG="$SANDBOX/none.jsonl"
 doctor 3 SKL_LLM_BASE_URL="http://127.0.0.1:$port/v1"
@@ -224,7 +212,7 @@ cassette="$SANDBOX/doctor.jsonl"
 doctor 0 SKL_LLM_PROVIDER=record SKL_LLM_CASSETTE="$cassette" SKL_EMBED_MODEL=e1
 equals "$(wc -l <"$cassette" | tr -d ' ')" "2" "cassette lines"
 equals "$(attempts)" "2" "attempts while recording"
-stop_server
+stop_llm_server
 doctor 0 SKL_LLM_PROVIDER=replay SKL_LLM_CASSETTE="$cassette" SKL_EMBED_MODEL=e1
 contains "$OUT" "provider     replay (cassette $cassette)"
 matches "$OUT" "^chat         m1: ok, [0-9]+ ms, 1 attempt$"

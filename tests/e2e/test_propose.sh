@@ -15,24 +15,12 @@ expect_ok skl config llm.timeout_sec 10
 # serve NAME ANSWER...: a fresh server answering the chat requests with these texts in order (then
 # 500); its port goes into llm.base_url; LOG is its request log. serve_script NAME JSON: any script.
 SERVER=
-stop_server() {
-  [ -n "$SERVER" ] || return 0
-  kill "$SERVER" 2>/dev/null || true
-  wait "$SERVER" 2>/dev/null || true
-  SERVER=
-}
-on_exit stop_server
 serve_script() {
-  stop_server
   local dir="$SANDBOX/server-$1"
   mkdir -p "$dir"
   printf '%s\n' "$2" >"$dir/script.json"
-  /usr/bin/python3 "$SKL_SOURCE_DIR/tests/support/llm_server.py" --script "$dir/script.json" --port 0 \
-    --port-file "$dir/port" --log "$dir/requests.jsonl" &
-  SERVER=$!
-  for _ in $(seq 100); do [ -f "$dir/port" ] && break; sleep 0.05; done
-  [ -f "$dir/port" ] || fail "llm_server.py did not start ($1)"
-  expect_ok skl config llm.base_url "http://127.0.0.1:$(cat "$dir/port")/v1"
+  start_llm_server "$dir"
+  expect_ok skl config llm.base_url "$LLM_URL"
   LOG="$dir/requests.jsonl"
 }
 serve() {
@@ -171,7 +159,7 @@ equals "$(requests)" "1" "requests on 401"
 same_repo
 
 # --- Nothing listening: exit 3 after the retries.
-stop_server
+stop_llm_server
 expect_ok skl config llm.base_url "http://127.0.0.1:$(free_port)/v1"
 snapshot_repo
 expect_rc 3 skl propose "wave at the camera" --no-input

@@ -113,13 +113,8 @@ expect_ok skl fsck
 
 # Embeddings: a record's vector is computed once, in any process; the query's every time.
 echo '{"default": {"dim": 8}}' >"$SANDBOX/script.json"
-/usr/bin/python3 "$SKL_SOURCE_DIR/tests/support/llm_server.py" --script "$SANDBOX/script.json" --port 0 \
-  --port-file "$SANDBOX/port" --log "$SANDBOX/requests.jsonl" &
-server=$!
-on_exit "kill $server 2>/dev/null"
-for _ in $(seq 100); do [ -f "$SANDBOX/port" ] && break; sleep 0.1; done
-[ -f "$SANDBOX/port" ] || fail "llm_server.py did not start"
-export SKL_LLM_BASE_URL="http://127.0.0.1:$(cat "$SANDBOX/port")/v1" SKL_EMBED_MODEL=test-embed
+start_llm_server "$SANDBOX"
+export SKL_LLM_BASE_URL="$LLM_URL" SKL_EMBED_MODEL=test-embed
 inputs() { /usr/bin/python3 -c 'import json,sys; print(sum(len(json.loads(l)["body"]["input"]) for l in open(sys.argv[1])))' "$SANDBOX/requests.jsonl"; }
 expect_ok skl search "stack two red blocks" --json
 contains "$ERR" "embedded 10 records with test-embed (stored in the index)"
@@ -145,8 +140,7 @@ expect_ok skl index rebuild
 expect_ok skl search "stack" --tasks-only --json
 contains "$OUT" '"embedded": 6'
 # The service gone: a clear error, nothing changed; BM25 still works.
-kill $server
-wait $server 2>/dev/null || true
+stop_llm_server
 snapshot_repo
 SKL_LLM_TIMEOUT_SEC=5 expect_rc 3 skl search "stack two red blocks"
 contains "$ERR" "error: cannot connect to $SKL_LLM_BASE_URL"

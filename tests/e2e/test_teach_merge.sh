@@ -39,12 +39,7 @@ steps = [
 ]
 json.dump({"steps": steps}, open(sys.argv[1], "w"))
 PY
-/usr/bin/python3 "$SKL_SOURCE_DIR/tests/support/llm_server.py" --script "$SANDBOX/script.json" --port 0 \
-  --port-file "$SANDBOX/port" --log "$SANDBOX/requests.jsonl" &
-SERVER=$!
-on_exit "kill $SERVER 2>/dev/null || true"
-for _ in $(seq 100); do [ -f "$SANDBOX/port" ] && break; sleep 0.05; done
-[ -f "$SANDBOX/port" ] || fail "llm_server.py did not start"
+start_llm_server "$SANDBOX"
 src() { /usr/bin/python3 "$SANDBOX/source.py" "$@"; }
 
 new_repo
