@@ -403,7 +403,9 @@ Status RepoImpl::write_op(const std::string& kind, const std::string& descriptio
 
   std::string branch;
   if (auto b = head_branch_ref()) branch = *b;
-  else if (kind != "undo" && kind != "redo") return b.error();
+  // A note on the tested commit moves no branch, so it is written on a detached HEAD too (what
+  // many CI systems check out).
+  else if (kind != "undo" && kind != "redo" && kind != "test-record") return b.error();
   std::optional<git_oid> old_tree;
   auto head = head_commit();
   if (head) {

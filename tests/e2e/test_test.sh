@@ -186,6 +186,18 @@ expect_ok skl test --record
 contains "$OUT" "8 passed, 0 failed"
 NOTE=$(git notes --ref skl-tests show HEAD)
 equals "$(py 'import json,sys; d=json.loads(sys.argv[1]); print(d["summary"]["passed"], len(d["tasks"]))' "$NOTE")" "8 8"
+# On a detached HEAD, as CI checks out (here the commit before the revert, 3 cm off): failures
+# are recorded too, the note goes on that commit, and no branch moves.
+git checkout -q --detach HEAD~1
+BRANCH_TIP=$(git rev-parse main)
+expect_rc 1 skl test --record
+contains "$OUT" "2 passed, 6 failed"
+equals "$(py 'import json,sys; print(json.loads(sys.argv[1])["commit"])' "$(git notes --ref skl-tests show HEAD)")" "$(git rev-parse HEAD)"
+equals "$(git rev-parse main)" "$BRANCH_TIP" "recording moved no branch"
+expect_ok skl undo
+contains "$OUT" "refs/notes/skl-tests"
+git notes --ref skl-tests show HEAD >/dev/null 2>&1 && fail "undo kept the detached commit's note"
+git switch -q main
 
 # Removing a task is one commit and undoable.
 expect_ok skl task rm "$TK7" -m "not needed"
