@@ -6,6 +6,7 @@
 
 #include "cli/commands.h"
 #include "cli/common.h"
+#include "engine/llm.h"
 
 #ifndef SKL_VERSION
 #define SKL_VERSION "0.0.0"
@@ -87,5 +88,8 @@ int main(int argc, char** argv) {
     return 3;
   }
   std::fflush(stdout);
+  // Ctrl-C ended an LLM call (and with it the command): the shell's convention, 128 + SIGINT,
+  // whatever the command made of the error.
+  if (exit_code() != 0 && skl::engine::llm_interrupt_flag().load()) return 130;
   return exit_code();
 }

@@ -198,7 +198,7 @@ wait "$pid"
 RC=$?
 set -e
 OUT=$(cat "$SANDBOX/int.out") ERR=$(cat "$SANDBOX/int.err")
-equals "$RC" "1" "exit code after Ctrl-C"
+equals "$RC" "130" "exit code after Ctrl-C"
 contains "$OUT" "chat         m1: interrupted"
 contains "$OUT" "embeddings   not checked: interrupted"
 contains "$ERR" "error: interrupted"
