@@ -293,43 +293,63 @@ void advise_huge_pages(const void* p, size_t bytes) {
 
 }  // namespace
 
-std::vector<std::string> called_names(const std::string& src) {
-  std::set<std::string> names;
+namespace {
+
+// The scanner behind called_names and referenced_names: Python tokens at the level that matters
+// here (identifiers, strings, comments, attribute access). With `references`, every identifier
+// not after '.' counts (not only calls), except a def's name and a keyword argument's, and the
+// inside of an f-string is scanned as code, so a skill passed as a value or called in an
+// f-string is found too.
+void scan_names(std::string_view src, bool references, std::set<std::string>& names) {
   size_t i = 0, n = src.size();
   auto ident_start = [](char c) { return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || c == '_'; };
   auto ident_char = [&](char c) { return ident_start(c) || (c >= '0' && c <= '9'); };
+  auto string_prefix = [](std::string_view w) {
+    if (w.empty() || w.size() > 2) return false;
+    for (char c : w)
+      if (!std::strchr("rRbBfFuU", c)) return false;
+    return true;
+  };
   char prev_sig = 0;  // last non-space character before the identifier ('.' = attribute access)
+  std::string_view last_word;
+  size_t last_word_end = std::string::npos;
   while (i < n) {
     char c = src[i];
     if (c == '#') {
       while (i < n && src[i] != '\n') ++i;
     } else if (c == '"' || c == '\'') {
+      bool fstring = last_word_end == i && string_prefix(last_word) &&
+                     (last_word.find('f') != std::string_view::npos || last_word.find('F') != std::string_view::npos);
       bool triple = i + 2 < n && src[i + 1] == c && src[i + 2] == c;
       size_t q = triple ? 3 : 1;
       i += q;
+      size_t body = i;
       while (i < n) {
         if (src[i] == '\\') {
           i += 2;
           continue;
         }
-        if (triple ? (i + 2 < n && src[i] == c && src[i + 1] == c && src[i + 2] == c) : src[i] == c) {
-          i += q;
-          break;
-        }
+        if (triple ? (i + 2 < n && src[i] == c && src[i + 1] == c && src[i + 2] == c) : src[i] == c) break;
         if (!triple && src[i] == '\n') break;
         ++i;
       }
+      if (fstring && references) scan_names(src.substr(body, std::min(i, n) - body), true, names);
+      if (i < n && src[i] == c) i += q;
       prev_sig = c;
     } else if (ident_start(c)) {
       size_t s = i;
       while (i < n && ident_char(src[i])) ++i;
-      std::string word = src.substr(s, i - s);
+      std::string_view word = src.substr(s, i - s);
+      last_word = word, last_word_end = i;
       size_t j = i;
       while (j < n && (src[j] == ' ' || src[j] == '\t')) ++j;
-      if (j < n && src[j] == '(' && prev_sig != '.' && word != "def" && word != "class") names.insert(word);
+      bool call = j < n && src[j] == '(';
+      bool keyword_arg = j < n && src[j] == '=' && !(j + 1 < n && src[j + 1] == '=');
+      bool counts = references ? !keyword_arg : call;
+      if (counts && prev_sig != '.' && word != "def" && word != "class") names.insert(std::string(word));
       prev_sig = word == "def" ? 'd' : 'w';
-      if (word == "def") {
-        // Skip the defined name: a def is not a call.
+      if (word == "def" || word == "class") {
+        // Skip the defined name: a definition is neither a call nor a reference.
         while (i < n && (src[i] == ' ' || src[i] == '\t')) ++i;
         while (i < n && ident_char(src[i])) ++i;
       }
@@ -338,6 +358,19 @@ std::vector<std::string> called_names(const std::string& src) {
       ++i;
     }
   }
+}
+
+}  // namespace
+
+std::vector<std::string> called_names(const std::string& src) {
+  std::set<std::string> names;
+  scan_names(src, false, names);
+  return {names.begin(), names.end()};
+}
+
+std::vector<std::string> referenced_names(const std::string& src) {
+  std::set<std::string> names;
+  scan_names(src, true, names);
   return {names.begin(), names.end()};
 }
 

@@ -102,5 +102,9 @@ class Index {
 // Names of Python identifiers followed by '(' in `source`, outside strings and comments: the
 // calls a skill makes (dependencies are the ones that name other skills).
 std::vector<std::string> called_names(const std::string& source);
+// Every name `source` may use a skill by: calls, and identifiers used as values (passed, assigned,
+// called inside an f-string), outside strings and comments. A superset of called_names, for
+// what must never miss a dependency (skl test's scope and cache key).
+std::vector<std::string> referenced_names(const std::string& source);
 
 }  // namespace skl::engine

@@ -116,7 +116,7 @@ std::string cache_key(const format::Task& task, const std::map<std::string, std:
                       const std::map<std::string, std::vector<std::string>>& calls, const std::string& skill_name,
                       const TestOptions& o, const Tolerances& tol) {
   std::set<std::string> reach;
-  std::vector<std::string> todo = called_names(task.code);
+  std::vector<std::string> todo = referenced_names(task.code);
   todo.push_back(skill_name);
   while (!todo.empty()) {
     std::string n = todo.back();
@@ -289,7 +289,7 @@ Result<TestRun> run_tests(Repo& repo, const TestOptions& o) {
   for (const auto& [name, src] : o.skill_sources) sources[name] = src;
   std::map<std::string, std::vector<std::string>> calls;
   for (const auto& [name, src] : sources)
-    for (const auto& c : called_names(src))
+    for (const auto& c : referenced_names(src))  // a skill passed as a value is a dependency too
       if (c != name && sources.count(c)) calls[name].push_back(c);
 
   SKL_TRY(std::vector<TaskEntry> tasks, list_tasks(repo, o.tasks_rev.empty() ? run.commit : o.tasks_rev));

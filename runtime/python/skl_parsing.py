@@ -34,6 +34,12 @@ def called_names(tree):
     return sorted(names)
 
 
+def referenced_names(tree):
+    """Names read anywhere in the tree (calls, and values such as `step = stack_on` or
+    `map(lift, objs)`), sorted: what may use a skill, so the runtime loads it."""
+    return sorted({node.id for node in ast.walk(tree) if isinstance(node, ast.Name) and isinstance(node.ctx, ast.Load)})
+
+
 def imports(tree):
     """(module, line) for every import in the tree."""
     out = []

@@ -171,8 +171,9 @@ def _error(e, user_files, known_names):
 
 
 def _skill_order(task_calls, skills):
-    """The skills the code needs: those it calls, and those they call, transitively; each after
-    the skills it calls (so a skill's definition is there before anything uses it)."""
+    """The skills the code needs: those it uses (calls or passes as values), and those they use,
+    transitively; each after the skills it uses (so a skill's definition is there before anything
+    uses it)."""
     order, seen = [], set()
     trees = {}
 
@@ -184,7 +185,7 @@ def _skill_order(task_calls, skills):
         tree, err = skl_parsing.parse(code, skills[name]["file"])
         trees[name] = (tree, err)
         if tree is not None:
-            for callee in skl_parsing.called_names(tree):
+            for callee in skl_parsing.referenced_names(tree):
                 visit(callee, depth + 1)
         order.append(name)
 
@@ -245,7 +246,7 @@ def run(request):
             error = _error(e if isinstance(e, SyntaxError) else _syntax(e, task["file"]), user_files, known)
         else:
             tree, _ = skl_parsing.parse(task["code"], task["file"])
-            calls = skl_parsing.called_names(tree) if tree is not None else []
+            calls = skl_parsing.referenced_names(tree) if tree is not None else []
             needed = _skill_order(list(calls) + list(request.get("include", [])), skills)
             for name in needed:
                 try:

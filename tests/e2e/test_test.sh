@@ -206,3 +206,15 @@ equals "$(wc -l <<<"$OUT")" "7"
 expect_ok skl undo
 expect_ok skl task list
 equals "$(wc -l <<<"$OUT")" "8"
+
+# A task that uses a skill as a value, without a call, depends on it all the same: stack_on's
+# source never names place_at, yet moving place_at re-runs (and fails) this task of stack_on.
+code 'move = place_at
+move(by["red"], 0.5, 0.1)' t9
+add stack_on --instruction "red block through an alias of place_at" --scene "$S2" --seed 9 --code "$SANDBOX/t9.py"
+expect_ok skl test stack_on --json
+equals "$(jq_ 'print(d["summary"]["passed"], d["cached"])')" "3 2"
+expect_ok skl edit place_at --file "$SANDBOX/place_at_off.py" -m "3 cm off again"
+expect_rc 1 skl test stack_on --json
+equals "$(jq_ 'print(sorted((t["instruction"], t["result"], t["cached"]) for t in d["tasks"]))')" \
+  "[('green on red', 'PASS', True), ('red block through an alias of place_at', 'FAIL', False), ('stack the red block on the blue one', 'PASS', True)]"

@@ -477,5 +477,29 @@ TEST(CalledNames, DefNamesAreNotCalls) {
   EXPECT_TRUE(called_names("x = 'unterminated(").empty());
 }
 
+TEST(ReferencedNames, SkillsUsedAsValuesAndInFStringsCount) {
+  std::string src =
+      "def line_up(objs, place=place_next_to):\n"
+      "    step = stack_on\n"
+      "    for a, b in zip(objs, objs[1:]):\n"
+      "        step(b, a, gap=gap_mm)\n"
+      "    list(map(lift, objs))\n"
+      "    say(f'{describe(objs[0])} done, {count!r}')\n"
+      "    say('not_a_dep(1) ' + \"{hidden}\")\n"
+      "    obj.attr_only\n"
+      "    # commented_out\n";
+  auto names = referenced_names(src);
+  auto has = [&](const char* n) { return std::find(names.begin(), names.end(), n) != names.end(); };
+  for (const char* n : {"place_next_to", "stack_on", "step", "zip", "lift", "describe", "count", "say", "gap_mm"})
+    EXPECT_TRUE(has(n)) << n;
+  for (const char* n : {"line_up", "gap", "place", "not_a_dep", "hidden", "attr_only", "commented_out"})
+    EXPECT_FALSE(has(n)) << n;
+  // Calls only, for comparison: the value uses are what called_names misses.
+  auto calls = called_names(src);
+  EXPECT_EQ(std::count(calls.begin(), calls.end(), "stack_on"), 0);
+  EXPECT_EQ(std::count(calls.begin(), calls.end(), "describe"), 0);
+  EXPECT_TRUE(called_names("class Foo(Base):\n    pass\n").empty());  // a class is not a call
+}
+
 }  // namespace
 }  // namespace skl::engine
