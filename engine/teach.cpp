@@ -809,6 +809,13 @@ Result<AcceptResult> accept(Repo& repo, TeachContext& ctx, bool force) {
     TreeSkills tip_skills = r.read_skills(tip_tree.get());
     const SkillFile* of = tip_skills.by_id(s.skill_id);
     if (!of) return Error::not_found("skill '" + s.skill + "' is gone from the branch");
+    // The attempt, its task code and the earlier tasks all use the session's name: accepting it
+    // under another would commit a skill whose def does not match its file.
+    if (of->meta.name != s.skill)
+      return Error::conflict("accept refused: " + s.skill + " was renamed to " + of->meta.name + " on branch '" + s.branch +
+                                 "' since the session started",
+                             "rename it back ('skl mv " + of->meta.name + " " + s.skill + "'), accept, and rename it again; "
+                             "or teach " + of->meta.name + " in a new session");
     ours_source = of->source;
   }
   SourceMerge merged = merge_source(format::skill_source_path(s.skill), base_source, ours_source, c.skill_source);

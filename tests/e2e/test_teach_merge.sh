@@ -36,6 +36,7 @@ steps = [
   {"match": "Task: put the red block right of the blue block", "content": answer("first", 'place_next_to(by["red"], by["blue"])')},
   {"match": "Task: put the green block right of the red block", "content": answer("second", 'place_next_to(by["green"], by["red"])')},
   {"match": "Task: put the blue block right of the green block", "content": answer("third", 'place_next_to(by["blue"], by["green"])')},
+  {"match": "Task: put the red block right of the green block", "content": answer("fourth", 'place_next_to(by["red"], by["green"])')},
 ]
 json.dump({"steps": steps}, open(sys.argv[1], "w"))
 PY
@@ -105,4 +106,17 @@ equals "$(jq_ 'print(d["accepted"])')" "True"
 equals "$(cat skills/place_next_to.py)" "$(cat "$SANDBOX/branch.py")"
 expect_ok skl task list
 equals "$(wc -l <<<"$OUT" | tr -d ' ')" "3" "three tasks accepted"
+expect_ok skl fsck
+
+# ---- the skill renamed on the branch meanwhile: refused with the way out, nothing changes ----
+expect_ok skl teach place_next_to --task "put the red block right of the green block" --scene "$S3" --seed 4
+expect_ok skl mv place_next_to put_right_of -m "a clearer name"
+snapshot_repo
+expect_rc 1 skl accept
+contains "$ERR" "error: accept refused: place_next_to was renamed to put_right_of on branch 'main' since the session started"
+contains "$ERR" "skl mv put_right_of place_next_to"
+same_repo
+expect_ok skl mv put_right_of place_next_to -m "back, to accept"
+expect_ok skl accept --json
+equals "$(jq_ 'print(d["accepted"])')" "True"
 expect_ok skl fsck
