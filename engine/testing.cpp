@@ -484,7 +484,12 @@ Result<TestRun> run_tests(Repo& repo, const TestOptions& o) {
   if (!o.artifacts_dir.empty()) {
     for (size_t i = 0; i < scope.size(); ++i) {
       TaskResult& tr = run.results[i];
-      if (tr.outcome != Outcome::fail && tr.outcome != Outcome::flaky && tr.outcome != Outcome::error) continue;
+      if (tr.outcome != Outcome::fail && tr.outcome != Outcome::flaky && tr.outcome != Outcome::error) {
+        // Passing (or skipped) now: pictures of an earlier failure would only mislead.
+        fs::remove_all(o.artifacts_dir + "/" + tr.task_id, ec);
+        ec.clear();
+        continue;
+      }
       const TrialResult* bad = nullptr;
       for (const auto& t : tr.trial_results)
         if (t.outcome != Outcome::pass) {

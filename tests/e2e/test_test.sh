@@ -184,6 +184,7 @@ equals "$(jq_ 'print([(t["result"], t["trials"], len(set(r["seed"] for r in t["t
 expect_ok skl revert place_at -m "3 cm off was wrong"
 expect_ok skl test --record
 contains "$OUT" "8 passed, 0 failed"
+equals "$(ls .skl/artifacts | wc -l | tr -d ' ')" "0" "the pictures of failures fixed since are gone"
 NOTE=$(git notes --ref skl-tests show HEAD)
 equals "$(py 'import json,sys; d=json.loads(sys.argv[1]); print(d["summary"]["passed"], len(d["tasks"]))' "$NOTE")" "8 8"
 # On a detached HEAD, as CI checks out (here the commit before the revert, 3 cm off): failures
