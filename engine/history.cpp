@@ -1,11 +1,23 @@
 #include "engine/history.h"
 
+#include "engine/index.h"
 #include "engine/repo_impl.h"
 #include "repo_format/message.h"
 
 namespace skl::engine {
 
+namespace {
+Result<LogResult> log_once(Repo& repo, const LogRequest& req);
+}
+
 Result<LogResult> log(Repo& repo, const LogRequest& req) {
+  std::optional<Result<LogResult>> out;
+  with_index_repair(repo.impl(), [&] { out.emplace(log_once(repo, req)); });
+  return std::move(*out);
+}
+
+namespace {
+Result<LogResult> log_once(Repo& repo, const LogRequest& req) {
   RepoImpl& r = repo.impl();
   LogResult out;
   if (!req.event.empty() && !format::is_event_kind(req.event)) {
@@ -38,6 +50,7 @@ Result<LogResult> log(Repo& repo, const LogRequest& req) {
   out.commit_count = index.commit_count();
   return out;
 }
+}  // namespace
 
 Result<SkillDiff> diff_skill(Repo& repo, const SkillRef& from_ref, const SkillRef& to_ref, bool from_previous) {
   SkillDiff d;

@@ -362,6 +362,20 @@ void scan_names(std::string_view src, bool references, std::set<std::string>& na
 
 }  // namespace
 
+void with_index_repair(RepoImpl& repo, const std::function<void()>& read) {
+  try {
+    read();
+    return;
+  } catch (const SqliteError& e) {
+    if ((e.code & 0xff) != SQLITE_CORRUPT && (e.code & 0xff) != SQLITE_NOTADB) throw;
+    // update() only meets the pages it writes; a query can find damage anywhere else.
+    repo.warn(std::string("the index was unreadable (") + e.what() + "); it was rebuilt from history");
+  }
+  if (!repo.index) repo.index = std::make_unique<Index>(repo);
+  repo.index->rebuild();
+  read();
+}
+
 std::vector<std::string> called_names(const std::string& src) {
   std::set<std::string> names;
   scan_names(src, false, names);

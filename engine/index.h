@@ -7,6 +7,7 @@
 #include <map>
 #include <memory>
 #include <optional>
+#include <functional>
 #include <string>
 #include <unordered_map>
 #include <vector>
@@ -98,6 +99,11 @@ class Index {
   // not look each one up again.
   std::unordered_map<std::string, int64_t> m_new_ids;
 };
+
+// Runs `read`, which queries the index; when a query meets a damaged page (SQLite finds the file
+// corrupt), the index is rebuilt from history with a warning and `read` runs once more. For
+// functions that only read: running them twice must be harmless.
+void with_index_repair(RepoImpl& repo, const std::function<void()>& read);
 
 // Names of Python identifiers followed by '(' in `source`, outside strings and comments: the
 // calls a skill makes (dependencies are the ones that name other skills).

@@ -1150,8 +1150,18 @@ Retriever::~Retriever() = default;
 
 Result<RetrievalResult> Retriever::search(const std::string& ref, const RetrievalQuery& q) { return m_impl->search(ref, q); }
 
+static Result<RetrievalResult> search_once(Repo& repo, const RetrievalQuery& q, const std::optional<Embedder>& embedder,
+                                           const std::string& branch);
+
 Result<RetrievalResult> search(Repo& repo, const RetrievalQuery& q, const std::optional<Embedder>& embedder,
                                const std::string& branch) {
+  std::optional<Result<RetrievalResult>> out;
+  with_index_repair(repo.impl(), [&] { out.emplace(search_once(repo, q, embedder, branch)); });
+  return std::move(*out);
+}
+
+static Result<RetrievalResult> search_once(Repo& repo, const RetrievalQuery& q, const std::optional<Embedder>& embedder,
+                                           const std::string& branch) {
   RepoImpl& r = repo.impl();
   std::string ref;
   if (branch.empty()) {

@@ -247,7 +247,15 @@ std::string rename_def(const std::string& source, const std::string& old_name, c
   return source;
 }
 
+static Result<SkillVersion> resolve_skill_once(Repo& repo, const SkillRef& ref);
+
 Result<SkillVersion> resolve_skill(Repo& repo, const SkillRef& ref) {
+  std::optional<Result<SkillVersion>> out;
+  with_index_repair(repo.impl(), [&] { out.emplace(resolve_skill_once(repo, ref)); });
+  return std::move(*out);
+}
+
+static Result<SkillVersion> resolve_skill_once(Repo& repo, const SkillRef& ref) {
   RepoImpl& r = repo.impl();
   SKL_TRY(std::string branch, r.head_branch_ref());
   Index& index = r.updated_index();
@@ -344,7 +352,15 @@ Result<std::vector<SkillSource>> skill_sources(Repo& repo, const std::string& re
   return out;
 }
 
+static Result<std::vector<SkillSummary>> list_skills_once(Repo& repo);
+
 Result<std::vector<SkillSummary>> list_skills(Repo& repo) {
+  std::optional<Result<std::vector<SkillSummary>>> out;
+  with_index_repair(repo.impl(), [&] { out.emplace(list_skills_once(repo)); });
+  return std::move(*out);
+}
+
+static Result<std::vector<SkillSummary>> list_skills_once(Repo& repo) {
   RepoImpl& r = repo.impl();
   SKL_TRY(std::string branch, r.head_branch_ref());
   Index& index = r.updated_index();

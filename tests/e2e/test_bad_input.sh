@@ -28,12 +28,6 @@ bad() {
   equals "$(git status --porcelain --untracked-files=all)" "$status" "working tree after 'skl $*'"
 }
 with_hint() { contains "$ERR" "hint: " "stderr of the last command"; }
-# known_bug WHAT: the check just made failed because of a bug that is reported but not fixed yet,
-# in a file this test may not change. It is printed and the test goes on; SKL_E2E_STRICT=1 fails.
-known_bug() {
-  if [ "${SKL_E2E_STRICT:-0}" = 1 ]; then fail "$1"; fi
-  echo "KNOWN BUG (not failing the test; SKL_E2E_STRICT=1 makes it fail): $1" >&2
-}
 
 # ---- invalid skill names ------------------------------------------------------------------------
 
@@ -232,19 +226,13 @@ print(" ".join(str(p) for (p,) in c.execute("SELECT pageno FROM dbstat WHERE nam
 for p in $pages; do
   head -c 4096 /dev/urandom | dd of=.git/skl/index.db bs=4096 seek=$((p - 1)) conv=notrunc status=none
 done
-run skl log --oneline
-if [ "$RC" -eq 0 ] && [ "$OUT" = "$log_before" ]; then
-  contains "$ERR" "warning: the index was unreadable"
-  expect_ok skl index dump
-  equals "$OUT" "$fresh" "index rebuilt after garbage in a table"
-else
-  # engine/index.cpp: only update() turns SQLITE_CORRUPT into a rebuild; a query that meets a
-  # damaged page throws, and skl log ends in "fatal: index: database disk image is malformed"
-  # (exit 3) every time until 'skl index rebuild'.
-  echo "skl log exited $RC: $ERR" >&2
-  known_bug "a damaged index table makes queries fail instead of rebuilding the index (engine/index.cpp)"
-  expect_ok skl index rebuild
-fi
+# A query that meets the damage (update() alone does not read those pages) rebuilds the index
+# from history, says so, and answers as before.
+expect_ok skl log --oneline
+equals "$OUT" "$log_before" "skl log over a damaged index"
+contains "$ERR" "warning: the index was unreadable"
+expect_ok skl index dump
+equals "$OUT" "$fresh" "index rebuilt after garbage in a table"
 
 # An empty file and a missing one are no problem either.
 : >.git/skl/index.db
