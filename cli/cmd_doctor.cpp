@@ -27,6 +27,7 @@ int run_doctor(const DoctorOptions& o) {
                     {"model", config->model},       {"embed_model", config->embed_model},
                     {"api_key", config->api_key.empty() ? "" : redact("llm.api_key", config->api_key)}};
   bool chat_ok = false, embed_ok = true;
+  std::string hint;  // the first failing call's own advice
   std::string text;
   auto line = [&](const std::string& s) { text += s + "\n"; };
   line("provider     " + config->provider + (config->provider != "openai" ? " (cassette " + config->cassette + ")" : ""));
@@ -57,7 +58,9 @@ int run_doctor(const DoctorOptions& o) {
       line("chat         " + config->model + ": interrupted");
     } else {
       j["chat"] = {{"ok", false}, {"problem", r.error().message}};
+      if (!r.error().hint.empty()) j["chat"]["hint"] = r.error().hint;
       line("chat         " + config->model + ": unusable: " + r.error().message);
+      if (hint.empty()) hint = r.error().hint;
     }
   }
   if (interrupted()) {
@@ -80,6 +83,10 @@ int run_doctor(const DoctorOptions& o) {
       embed_ok = false;
       std::string why = r ? "no vector came back" : r.error().message;
       j["embeddings"] = {{"ok", false}, {"problem", why}};
+      if (!r && !r.error().hint.empty()) {
+        j["embeddings"]["hint"] = r.error().hint;
+        if (hint.empty()) hint = r.error().hint;
+      }
       line("embeddings   " + config->embed_model + ": unusable: " + why);
     }
   } else {
@@ -93,7 +100,9 @@ int run_doctor(const DoctorOptions& o) {
   if (interrupted()) return report(Error::failed("interrupted", "the check was stopped before it finished; run 'skl doctor' again"));
   if (!chat_ok || !embed_ok)
     return report(Error::environment(std::string("the LLM service is not usable") + (chat_ok ? " for embeddings" : ""),
-                                     "see docs/LLM.md; check llm.base_url, llm.model and the API key with 'skl config --list'"));
+                                     // The failing call's own advice first (a key, a model name), then the general one.
+                                     (hint.empty() ? std::string() : hint + "; ") +
+                                         "see docs/LLM.md; check llm.base_url, llm.model and the API key with 'skl config --list'"));
   return 0;
 }
 
@@ -103,7 +112,7 @@ void setup_doctor(CLI::App& app) {
   auto o = std::make_shared<DoctorOptions>();
   auto* cmd = add_command(app, "doctor", "Check the configured LLM service: one tiny chat request and one embedding", o, run_doctor);
   cmd->add_flag("--json", o->json, "Print the findings as JSON");
-  cmd->footer("\nExit status: 0 usable, 1 interrupted, 3 unusable (the problem in plain words). Settings: skl config --list.\n");
+  cmd->footer("\nExit status: 0 usable, 3 unusable (the problem in plain words), 130 interrupted. Settings: skl config --list.\n");
 }
 
 }  // namespace skl::cli

@@ -80,6 +80,7 @@ doctor 3 SKL_LLM_API_KEY=sk-wrong-123456
 contains "$OUT" "API key      sk-…3456    # env SKL_LLM_API_KEY"
 contains "$OUT" "chat         m1: unusable: the API key was refused by $SKL_LLM_BASE_URL (401): Incorrect API key provided."
 contains "$ERR" "error: the LLM service is not usable"
+contains "$ERR" "hint: check SKL_LLM_API_KEY or OPENAI_API_KEY, or the key in 'skl config'; see docs/LLM.md" "the call's own advice first"
 not_contains "$OUT$ERR" "sk-wrong-123456"
 equals "$(attempts)" "1" "attempts on 401"
 grep -q '"authorization": "Bearer sk-wrong-123456"' "$LOG" || fail "the key was not sent as a Bearer token"
@@ -87,6 +88,7 @@ grep -q '"authorization": "Bearer sk-wrong-123456"' "$LOG" || fail "the key was 
 serve model '{"models": ["m1"], "default": {"content": "ok"}}'
 doctor 3 SKL_LLM_MODEL=x
 contains "$OUT" "chat         x: unusable: model 'x' not found at $SKL_LLM_BASE_URL (404)"
+contains "$ERR" "hint: check the chat model (SKL_LLM_MODEL); $SKL_LLM_BASE_URL/models lists what the server offers"
 equals "$(attempts)" "1" "attempts on 404"
 # An unknown embedding model: chat works, embeddings do not.
 serve embed-model '{"models": ["m1"], "default": {"content": "ok", "dim": 8}}'
@@ -94,6 +96,7 @@ doctor 3 SKL_EMBED_MODEL=nosuch-embed
 matches "$OUT" "^chat         m1: ok, [0-9]+ ms, 1 attempt$"
 contains "$OUT" "embeddings   nosuch-embed: unusable: model 'nosuch-embed' not found at $SKL_LLM_BASE_URL (404)"
 contains "$ERR" "error: the LLM service is not usable for embeddings"
+contains "$ERR" "hint: check the embedding model (SKL_EMBED_MODEL)"
 equals "$(attempts chat) $(attempts embeddings)" "1 1" "attempts with an unknown embedding model"
 
 serve bad-request '{"steps": [{"fault": "status", "code": 400, "message": "max_tokens is too large"}], "default": {"content": "ok"}}'
