@@ -1,14 +1,16 @@
 #include "runtime/protocol.h"
 
+#include <sys/socket.h>
 #include <unistd.h>
 
 #include <cerrno>
 
 namespace skl::runtime::proto {
 
-bool write_all(int fd, const char* data, size_t n) {
+bool write_all(int fd, const char* data, size_t n, bool socket) {
   while (n > 0) {
-    ssize_t w = ::write(fd, data, n);
+    // On a socket, a peer that is gone is an error (EPIPE), never SIGPIPE for the whole process.
+    ssize_t w = socket ? ::send(fd, data, n, MSG_NOSIGNAL) : ::write(fd, data, n);
     if (w < 0) {
       if (errno == EINTR) continue;
       return false;
@@ -38,7 +40,7 @@ bool read_all(int fd, char* data, size_t n) {
 }
 }  // namespace
 
-bool send_message(int fd, const std::string& data) {
+bool send_message(int fd, const std::string& data, bool socket) {
   if (data.size() > k_max_message) {
     errno = EMSGSIZE;
     return false;
@@ -46,7 +48,7 @@ bool send_message(int fd, const std::string& data) {
   std::uint32_t n = static_cast<std::uint32_t>(data.size());
   unsigned char len[4] = {static_cast<unsigned char>(n), static_cast<unsigned char>(n >> 8),
                           static_cast<unsigned char>(n >> 16), static_cast<unsigned char>(n >> 24)};
-  return write_all(fd, reinterpret_cast<const char*>(len), 4) && write_all(fd, data.data(), data.size());
+  return write_all(fd, reinterpret_cast<const char*>(len), 4, socket) && write_all(fd, data.data(), data.size(), socket);
 }
 
 bool recv_message(int fd, std::string& out) {

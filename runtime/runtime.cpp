@@ -256,7 +256,7 @@ struct Runtime::Impl {
 
   ~Impl() {
     if (sock >= 0) {
-      proto::send_message(sock, Json({{"op", "shutdown"}}).dump());
+      proto::send_message(sock, Json({{"op", "shutdown"}}).dump(), true);
       ::close(sock);
     }
     if (pid > 0) {
@@ -427,7 +427,7 @@ std::unique_ptr<Runtime::Impl> Runtime::connect_daemon(const std::string& exe, c
   }
   auto impl = std::make_unique<Impl>();
   impl->sock = fd;
-  if (!proto::send_message(fd, Json({{"op", "hello"}, {"scratch", scratch}}).dump())) return nullptr;
+  if (!proto::send_message(fd, Json({{"op", "hello"}, {"scratch", scratch}}).dump(), true)) return nullptr;
   // A running daemon answers at once (it only forks); one just started first imports numpy and
   // scipy. A daemon that does not answer in time (stopped, overloaded) is given up on.
   pollfd p{fd, POLLIN, 0};
@@ -515,7 +515,7 @@ Result<std::uint64_t> Runtime::submit(const RolloutRequest& rq) {
   Json msg = {{"op", "rollout"},   {"id", id},
               {"scene", format::to_json(rq.scene)}, {"memory_mb", rq.limits.memory_mb},
               {"trajectory", rq.trajectory}, {"request", request}};
-  if (!proto::send_message(m.sock, msg.dump(-1, ' ', false, Json::error_handler_t::replace)))
+  if (!proto::send_message(m.sock, msg.dump(-1, ' ', false, Json::error_handler_t::replace), true))
     return env_error(std::string("cannot send to the Python runtime: ") + std::strerror(errno));
   m.pending.emplace(id, std::move(p));
   return id;
@@ -654,7 +654,7 @@ Result<Json> Runtime::parse(const std::string& what, const std::string& code, co
   Impl& m = *m_impl;
   std::uint64_t id = m.next_id++;
   Json msg = {{"op", "parse"}, {"id", id}, {"what", what}, {"code", code}, {"arg", arg}};
-  if (!proto::send_message(m.sock, msg.dump(-1, ' ', false, Json::error_handler_t::replace)))
+  if (!proto::send_message(m.sock, msg.dump(-1, ' ', false, Json::error_handler_t::replace), true))
     return env_error(std::string("cannot send to the Python runtime: ") + std::strerror(errno));
   SKL_TRY(Json z, m.receive_for(id));
   if (z.contains("error")) return Error{ErrorKind::failed, z.value("error", std::string()), ""};

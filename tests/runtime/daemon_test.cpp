@@ -162,6 +162,30 @@ TEST_F(Daemon, ItExitsWhenIdleAndRemovesItsSocket) {
   EXPECT_GT(use(*rt), 0);
 }
 
+TEST_F(Daemon, ALostConnectionIsAnErrorNotSigpipe) {
+  // This test binary, unlike skl, does not ignore SIGPIPE: writing to the dead connection must
+  // still come back as an error.
+  auto rt = runtime::Runtime::start(options());
+  ASSERT_TRUE(rt) << rt.error().message;
+  pid_t daemon = use(*rt);
+  ASSERT_GT(daemon, 0);
+  std::ifstream f("/proc/" + std::to_string(daemon) + "/task/" + std::to_string(daemon) + "/children");
+  std::vector<pid_t> handlers;
+  for (pid_t p; f >> p;) handlers.push_back(p);
+  ASSERT_FALSE(handlers.empty()) << "no connection process under the daemon";
+  for (pid_t p : handlers) ::kill(p, SIGKILL);
+  ::usleep(200000);
+  runtime::RolloutRequest rq;
+  rq.scene = two_blocks();
+  rq.task = {"", "task.py", "say('hi')\n"};
+  for (int i = 0; i < 3; ++i) {  // the first write may still land in the socket buffer
+    auto r = rt->run(rq);
+    ASSERT_FALSE(r) << "a rollout on a dead connection succeeded";
+    EXPECT_NE(r.error().message.find("the Python runtime"), std::string::npos) << r.error().message;
+  }
+  EXPECT_TRUE(alive(daemon)) << "the daemon outlives a lost connection";
+}
+
 TEST_F(Daemon, ADirectoryOthersCanEnterIsNotUsed) {
   ASSERT_EQ(::mkdir((m_dir + "/skl").c_str(), 0777), 0);
   ASSERT_EQ(::chmod((m_dir + "/skl").c_str(), 0777), 0);
