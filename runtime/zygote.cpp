@@ -653,6 +653,9 @@ std::optional<ServeSetup> bind_and_detach(const std::string& path) {
   if (pid < 0) std::_Exit(1);
   if (pid > 0) std::_Exit(0);  // bound: clients may connect (they wait in the backlog)
   ::setsid();
+  // Not the first client's directory (it may be a temp dir about to go, or on a disk to unmount);
+  // rollouts run in their scratch directories anyway.
+  if (::chdir("/") != 0) std::_Exit(1);
   int devnull = ::open("/dev/null", O_RDWR);
   if (devnull < 0) std::_Exit(1);
   ::dup2(devnull, 0), ::dup2(devnull, 1), ::dup2(devnull, 2);
