@@ -23,7 +23,7 @@ int run_session_list(const SessionOptions& o) {
     format::Json arr = format::Json::array();
     for (const auto& s : *list)
       arr.push_back({{"id", s.id}, {"skill", s.skill}, {"instruction", s.instruction}, {"branch", s.branch},
-                     {"status", s.status}, {"turns", s.turns}, {"current", s.current}, {"started", s.started},
+                     {"status", s.status}, {"turns", s.turns}, {"current", s.current}, {"started", s.started_ms / 1000},
                      {"head", s.head}, {"ref", "refs/skl/sessions/" + s.id}});
     out(format::canonical(arr));
     return 0;

@@ -1,6 +1,7 @@
 #include "engine/teach.h"
 
 #include <algorithm>
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 
@@ -81,7 +82,7 @@ Turn turn_from(const Json& j) {
 Json session_json(const Session& s) {
   return {{"format_version", 1}, {"id", s.id},         {"skill", s.skill},   {"skill_id", s.skill_id},
           {"instruction", s.instruction}, {"branch", s.branch}, {"base_commit", s.base_commit},
-          {"scene", format::to_json(s.scene)}, {"seed", s.seed}, {"status", s.status}};
+          {"scene", format::to_json(s.scene)}, {"seed", s.seed}, {"status", s.status}, {"started_ms", s.started_ms}};
 }
 
 // ---- rollouts ----
@@ -405,6 +406,7 @@ Result<Session> read_session(RepoImpl& r, const std::string& id) {
     s.base_commit = j.at("base_commit").get<std::string>();
     s.scene = format::scene_from_json_at(j.at("scene"), "$.scene");
     s.seed = j.at("seed").get<std::uint64_t>();
+    if (auto it = j.find("started_ms"); it != j.end()) s.started_ms = it->get<std::int64_t>();  // absent before 2026-12
     s.status = j.at("status").get<std::string>();
     for (int n = 1;; ++n) {
       auto tt = git::read_blob_at(r.raw(), t.get(), turn_file(id, n));
@@ -585,12 +587,13 @@ Result<std::vector<SessionSummary>> list_sessions(Repo& repo) {
     x.turns = static_cast<int>(s.turns.size());
     x.current = s.id == current;
     x.head = target;
-    if (!s.turns.empty() && !s.turns.front().commit.empty())
-      x.started = git_commit_time(git::lookup_commit(r.raw(), *git::parse_oid(s.turns.front().commit)).get());
+    x.started_ms = s.started_ms;
+    if (!x.started_ms && !s.turns.empty() && !s.turns.front().commit.empty())
+      x.started_ms = 1000 * git_commit_time(git::lookup_commit(r.raw(), *git::parse_oid(s.turns.front().commit)).get());
     out.push_back(std::move(x));
   }
   std::stable_sort(out.begin(), out.end(), [](const SessionSummary& a, const SessionSummary& b) {
-    return a.started != b.started ? a.started < b.started : a.id < b.id;
+    return a.started_ms != b.started_ms ? a.started_ms < b.started_ms : a.id < b.id;
   });
   return out;
 }
@@ -672,6 +675,7 @@ Result<Session> start_session(Repo& repo, TeachContext& ctx, const std::string& 
   s.scene = scene;
   s.seed = seed;
   s.status = "open";
+  s.started_ms = std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch()).count();
   std::map<std::string, std::string> values{
       {"skill_name", s.skill}, {"skill_source", v.source}, {"prior_tasks", prior_tasks_text(repo, s)},
       {"skills", other_skills(repo, s)}, {"examples", examples_for(repo, s, "")}, {"scene", scene_text(scene)},

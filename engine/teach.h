@@ -61,6 +61,7 @@ struct Session {
   format::Scene scene;
   std::uint64_t seed = 0;
   std::string status;               // open | accepted | abandoned
+  std::int64_t started_ms = 0;      // when it was opened (ms since the epoch); 0: not recorded
   std::vector<Turn> turns;          // in order; turns.back() is the current one
   std::string ref() const { return "refs/skl/sessions/" + id; }
 };
@@ -107,7 +108,9 @@ struct SessionSummary {
   std::string status;               // open | accepted | abandoned
   int turns = 0;
   bool current = false;             // the one .git/skl/session names
-  std::int64_t started = 0;         // commit time of its first turn (s since the epoch); 0: no turn
+  // When it was opened (ms since the epoch): the session record's, else its first turn's commit
+  // time; 0: neither. Sessions opened within one second still sort in the order they were opened.
+  std::int64_t started_ms = 0;
   std::string head;                 // the session ref's commit
 };
 Result<std::vector<SessionSummary>> list_sessions(Repo& repo);
