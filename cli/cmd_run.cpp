@@ -42,17 +42,12 @@ int run_run(const RunOptions& o) {
     if (!o.json) note(s);
   };
   std::signal(SIGINT, on_sigint);
-  std::optional<engine::SceneSetup> setup;
-  if (scene->words) {
-    auto su = engine::setup_scene(ctx, o.scene, o.instruction, o.seed);
-    if (!su) {
-      std::signal(SIGINT, SIG_DFL);
-      return report(su.error());
-    }
-    setup = std::move(*su);
-    scene->scene = setup->scene;
-    if (!o.json) note(scene_note(*setup));
+  auto su = setup_words_scene(*scene, ctx, o.scene, o.instruction, o.seed, o.json);
+  if (!su) {
+    std::signal(SIGINT, SIG_DFL);
+    return report(su.error());
   }
+  std::optional<engine::SceneSetup> setup = std::move(*su);
   auto r = engine::run_instruction(*repo, ctx, o.instruction, scene->scene, o.seed, o.hint, setup ? &*setup : nullptr);
   std::signal(SIGINT, SIG_DFL);
   if (!r) return report(r.error());

@@ -187,17 +187,12 @@ int run_teach(const TeachOptions& o) {
   auto c = make_context(*repo, o, true);
   if (!c) return report(c.error());
   std::signal(SIGINT, on_sigint);
-  std::optional<engine::SceneSetup> setup;
-  if (scene->words) {
-    auto su = engine::setup_scene((*c)->ctx, o.scene, o.task, o.seed);
-    if (!su) {
-      std::signal(SIGINT, SIG_DFL);
-      return report(su.error());
-    }
-    setup = std::move(*su);
-    scene->scene = setup->scene;
-    if (!o.json) note(scene_note(*setup));
+  auto su = setup_words_scene(*scene, (*c)->ctx, o.scene, o.task, o.seed, o.json);
+  if (!su) {
+    std::signal(SIGINT, SIG_DFL);
+    return report(su.error());
   }
+  std::optional<engine::SceneSetup> setup = std::move(*su);
   std::signal(SIGINT, SIG_DFL);
   if (!o.no_input && !o.json && ::isatty(0) && ::isatty(1)) {
     engine::Repo& r = *repo;

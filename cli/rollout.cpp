@@ -47,6 +47,15 @@ Result<SceneArg> scene_arg(const std::string& arg, engine::Repo* repo, std::uint
   if (path || !words || sim::looks_like_spec(arg) || scene.error().kind != ErrorKind::not_found) return scene.error();
   return SceneArg{{}, true};
 }
+Result<std::optional<engine::SceneSetup>> setup_words_scene(SceneArg& scene, engine::TeachContext& ctx, const std::string& words,
+                                                            const std::string& instruction, std::uint64_t seed, bool quiet) {
+  if (!scene.words) return std::optional<engine::SceneSetup>{};
+  SKL_TRY(engine::SceneSetup su, engine::setup_scene(ctx, words, instruction, seed));
+  scene.scene = su.scene;
+  if (!quiet) note(scene_note(su));
+  return std::optional<engine::SceneSetup>{std::move(su)};
+}
+
 std::string scene_note(const engine::SceneSetup& setup) {
   std::string x = "the scene, set up from your words" + (setup.spec.empty() ? std::string() : " as \"" + setup.spec + "\"") + ":";
   char b[160];

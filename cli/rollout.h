@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 
 #include "engine/repo.h"
@@ -30,6 +31,11 @@ Result<SceneArg> scene_arg(const std::string& arg, engine::Repo* repo, std::uint
 // "the scene, set up from your words: red_block (block, red) at (0.500, 0.000, 0.019), …", for
 // stderr: what the task-setup prompt made of the words, before the first rollout.
 std::string scene_note(const engine::SceneSetup& setup);
+
+// When `scene` is words, sets it up through the task-setup prompt (engine::setup_scene) and says
+// so on stderr unless `quiet`; the setup, to be recorded with the turn. Nothing when it is not.
+Result<std::optional<engine::SceneSetup>> setup_words_scene(SceneArg& scene, engine::TeachContext& ctx, const std::string& words,
+                                                            const std::string& instruction, std::uint64_t seed, bool quiet);
 
 // Creates WORKDIR/.skl/ (pictures, artifacts) with a .gitignore of '*', so what runs leave behind
 // never shows up as a change to commit, with skl or with plain git.

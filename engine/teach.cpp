@@ -171,6 +171,26 @@ Json call_json(const CallRecord& c) {
           {"fingerprint", c.request_fingerprint}};
 }
 
+// The one re-ask of a malformed answer (SPEC §7): the conversation goes on with the answer and
+// the problem, and the call and the new answer go into `transcript`. `what` names it for the
+// progress line ("the answer", "the scene").
+auto reask_once(TeachContext& ctx, const prompts::RenderedPrompt& p, const std::string& answer, Json& transcript,
+                const std::string& what) {
+  return [&ctx, &p, answer, &transcript, what](const std::string& reask) -> Result<std::string> {
+    transcript["reasks"].push_back(reask);
+    ChatRequest again;
+    again.messages = to_chat(p);
+    again.messages.push_back({"assistant", answer});
+    again.messages.push_back({"user", reask});
+    if (ctx.progress) ctx.progress(what + " was malformed; asking once more…");
+    SKL_TRY(ChatResponse r2, ctx.llm->chat(again));
+    transcript["calls"].push_back(call_json(r2.call));
+    if (r2.choices.empty()) return Error::failed("the LLM sent no answer");
+    transcript["answers"].push_back(r2.choices[0]);
+    return r2.choices[0];
+  };
+}
+
 // Asks for `n` candidates of the skill plus task code and validates each (one re-ask each).
 Result<Generated> ask_code(TeachContext& ctx, const prompts::RenderedPrompt& p, int n, double temperature,
                            const std::string& skill) {
@@ -192,19 +212,7 @@ Result<Generated> ask_code(TeachContext& ctx, const prompts::RenderedPrompt& p, 
   std::vector<std::string> problems;
   for (const auto& answer : resp.choices) {
     g.transcript["answers"].push_back(answer);
-    auto parsed = prompts::parse_with_one_reask(*ctx.runtime, answer, skill, [&](const std::string& reask) -> Result<std::string> {
-      g.transcript["reasks"].push_back(reask);
-      ChatRequest again;
-      again.messages = to_chat(p);
-      again.messages.push_back({"assistant", answer});
-      again.messages.push_back({"user", reask});
-      if (ctx.progress) ctx.progress("the answer was malformed; asking once more…");
-      SKL_TRY(ChatResponse r2, ctx.llm->chat(again));
-      g.transcript["calls"].push_back(call_json(r2.call));
-      if (r2.choices.empty()) return Error::failed("the LLM sent no answer");
-      g.transcript["answers"].push_back(r2.choices[0]);
-      return r2.choices[0];
-    });
+    auto parsed = prompts::parse_with_one_reask(*ctx.runtime, answer, skill, reask_once(ctx, p, answer, g.transcript, "the answer"));
     if (!parsed) {
       if (parsed.error().kind == ErrorKind::failed) {
         problems.push_back(parsed.error().message);
@@ -639,19 +647,8 @@ Result<SceneSetup> setup_scene(TeachContext& ctx, const std::string& description
   if (resp.choices.empty()) return Error::failed("the LLM sent no answer");
   const std::string answer = resp.choices[0];
   out.transcript["answers"].push_back(answer);
-  SKL_TRY(prompts::ParsedScene ps, prompts::parse_scene_with_one_reask(answer, seed, [&](const std::string& reask) -> Result<std::string> {
-    out.transcript["reasks"].push_back(reask);
-    ChatRequest again;
-    again.messages = to_chat(p);
-    again.messages.push_back({"assistant", answer});
-    again.messages.push_back({"user", reask});
-    if (ctx.progress) ctx.progress("the scene was malformed; asking once more…");
-    SKL_TRY(ChatResponse r2, ctx.llm->chat(again));
-    out.transcript["calls"].push_back(call_json(r2.call));
-    if (r2.choices.empty()) return Error::failed("the LLM sent no answer");
-    out.transcript["answers"].push_back(r2.choices[0]);
-    return r2.choices[0];
-  }));
+  SKL_TRY(prompts::ParsedScene ps,
+          prompts::parse_scene_with_one_reask(answer, seed, reask_once(ctx, p, answer, out.transcript, "the scene")));
   out.scene = std::move(ps.scene);
   out.spec = ps.spec;
   out.transcript["spec"] = out.spec;
