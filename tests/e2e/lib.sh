@@ -50,6 +50,21 @@ start_llm_server() {
   [ -f "$dir/port" ] || fail "llm_server.py did not start ($dir)"
   LLM_URL="http://127.0.0.1:$(cat "$dir/port")/v1"
 }
+
+# new_teaching_repo [HEADER]: a fresh repository (new_repo) talking to the running loopback
+# server with the scripted model, one attempt per call, and the skill place_next_to proposed
+# from HEADER (default: its one-line docstring), as the teaching tests start.
+new_teaching_repo() {
+  new_repo
+  expect_ok skl config llm.base_url "$LLM_URL"
+  expect_ok skl config llm.model scripted-1
+  expect_ok skl config llm.max_attempts 1
+  local header=${1:-$SANDBOX/place_next_to.header.py}
+  if [ -z "${1:-}" ]; then
+    printf 'def place_next_to(obj, ref, gap=0.01):\n    """Put obj on the right of ref (larger y), leaving `gap` metres between them."""\n' >"$header"
+  fi
+  expect_ok skl propose place_next_to --header "$header" -m "placing blocks side by side"
+}
 cd "$SANDBOX"
 
 skl() { "$SKL" "$@"; }

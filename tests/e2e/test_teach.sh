@@ -54,12 +54,7 @@ PY
 start_llm_server "$SANDBOX"
 last_request() { /usr/bin/python3 -c 'import json,sys; l=[json.loads(x) for x in open(sys.argv[1])]; print(l[-1]["body"]["messages"][-1]["content"])' "$SANDBOX/requests.jsonl"; }
 
-new_repo
-expect_ok skl config llm.base_url "http://127.0.0.1:$(cat "$SANDBOX/port")/v1"
-expect_ok skl config llm.model scripted-1
-expect_ok skl config llm.max_attempts 1
-printf 'def place_next_to(obj, ref, gap=0.01):\n    """Put obj on the right of ref (larger y), leaving `gap` metres between them."""\n' >"$SANDBOX/h.py"
-expect_ok skl propose place_next_to --header "$SANDBOX/h.py" -m "placing blocks side by side"
+new_teaching_repo
 S2="1 red block, 1 blue block"
 S3="1 red block, 1 blue block, 1 green block"
 

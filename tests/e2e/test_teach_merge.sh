@@ -43,12 +43,8 @@ PY
 start_llm_server "$SANDBOX"
 src() { /usr/bin/python3 "$SANDBOX/source.py" "$@"; }
 
-new_repo
-expect_ok skl config llm.base_url "http://127.0.0.1:$(cat "$SANDBOX/port")/v1"
-expect_ok skl config llm.model scripted-1
-expect_ok skl config llm.max_attempts 1
 printf 'def place_next_to(obj, ref, gap=0.01):\n    """Put obj on the right of ref (larger y).\n\n    Leaves `gap` metres between them.\n    """\n' >"$SANDBOX/h.py"
-expect_ok skl propose place_next_to --header "$SANDBOX/h.py" -m "placing blocks side by side"
+new_teaching_repo "$SANDBOX/h.py"
 S3="1 red block, 1 blue block, 1 green block"
 
 # ---- the branch did not change the skill: the attempt is accepted as it is ----

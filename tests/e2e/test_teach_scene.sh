@@ -44,12 +44,7 @@ PY
 start_llm_server "$SANDBOX"
 requests() { wc -l <"$SANDBOX/requests.jsonl" | tr -d ' '; }
 
-new_repo
-expect_ok skl config llm.base_url "http://127.0.0.1:$(cat "$SANDBOX/port")/v1"
-expect_ok skl config llm.model scripted-1
-expect_ok skl config llm.max_attempts 1
-printf 'def place_next_to(obj, ref, gap=0.01):\n    """Put obj on the right of ref (larger y), leaving `gap` metres between them."""\n' >"$SANDBOX/h.py"
-expect_ok skl propose place_next_to --header "$SANDBOX/h.py" -m "placing blocks side by side"
+new_teaching_repo
 
 # ---- skl teach: the words become the session's scene ----
 expect_ok skl teach place_next_to --task "put the red block right of the blue block" \
