@@ -7,7 +7,7 @@ find_package(Python 3.11 REQUIRED COMPONENTS Interpreter Development.Embed)
 find_package(pybind11 2.10 REQUIRED CONFIG)
 pkg_check_modules(SECCOMP REQUIRED IMPORTED_TARGET libseccomp)
 
-add_library(skl_runtime STATIC runtime.cpp protocol.cpp)
+add_library(skl_runtime STATIC runtime.cpp protocol.cpp world_link.cpp)
 target_include_directories(skl_runtime PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(skl_runtime PUBLIC skl_sim skl_repo_format)
 
@@ -27,7 +27,7 @@ add_custom_command(OUTPUT ${SKL_PY_CPP}
   DEPENDS ${SKL_PY_DEPS} ${PROJECT_SOURCE_DIR}/scripts/embed_files.cmake
   COMMENT "Embedding runtime/python" VERBATIM)
 
-add_executable(skl-runtime zygote.cpp bindings.cpp sandbox.cpp protocol.cpp ${SKL_PY_CPP})
+add_executable(skl-runtime zygote.cpp bindings.cpp sandbox.cpp protocol.cpp world_link.cpp ${SKL_PY_CPP})
 target_include_directories(skl-runtime PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(skl-runtime PRIVATE skl_sim skl_repo_format pybind11::embed PkgConfig::SECCOMP)
 # Next to skl, where skl looks for it (build tree and install alike).

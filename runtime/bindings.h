@@ -1,12 +1,11 @@
 // Internal to runtime/: the `_skl_sim` Python module (pybind11, in bindings.cpp) acts on the
-// world of the current rollout child.
+// world of the current rollout, which lives in the simulator process: every call crosses the
+// link to it (runtime/world_link.h).
 #pragma once
 
-namespace skl::sim {
-class World;
-}
-
 namespace skl::runtime {
-// The world the primitives act on (set once in a rollout child; null in skl-runtime itself).
-void set_current_world(sim::World* world);
+// The code process's end of the link to its simulator process (-1: none, calls raise).
+// `cache_queries`: answer queries from the state the last world-changing call returned (the
+// same answers, without a round trip each); off, every query asks the simulator.
+void set_current_link(int fd, bool cache_queries = true);
 }  // namespace skl::runtime

@@ -21,6 +21,7 @@
 #include "repo_format/sha256.h"
 #include "runtime/identity.h"
 #include "runtime/protocol.h"
+#include "runtime/world_link.h"
 
 
 namespace skl::runtime {
@@ -514,7 +515,7 @@ Result<std::uint64_t> Runtime::submit(const RolloutRequest& rq) {
                   {"memory_mb", rq.limits.memory_mb}};
   Json msg = {{"op", "rollout"},   {"id", id},
               {"scene", format::to_json(rq.scene)}, {"memory_mb", rq.limits.memory_mb},
-              {"trajectory", rq.trajectory}, {"request", request}};
+              {"trajectory", rq.trajectory}, {"cache_queries", rq.cache_queries}, {"request", request}};
   if (!proto::send_message(m.sock, msg.dump(-1, ' ', false, Json::error_handler_t::replace), true))
     return env_error(std::string("cannot send to the Python runtime: ") + std::strerror(errno));
   m.pending.emplace(id, std::move(p));
@@ -526,73 +527,125 @@ namespace {
 Result<RolloutResult> interpret(const Json& z, const format::Scene& scene,
                                 const std::map<std::string, std::string>& user_files, const Limits& limits) {
   if (z.contains("error")) return env_error("the Python runtime could not run the rollout: " + z.value("error", std::string()));
+  // The simulator process's result (it runs no skill code; still validated), with the code
+  // process's own account inside it under "code" (untrusted: parsed here, bounded).
   std::string text = z.value("result", std::string());
   std::string fault = z.value("fault", std::string());
   bool timed_out = z.value("timed_out", false);
-  int sig = z.value("signal", 0), code = z.value("exit_code", 0);
-  RolloutResult r;
+  int sig = z.value("signal", 0);
+  const double cpu_limit_sec = limits.cpu_sec > 0 ? limits.cpu_sec : limits.wall_sec;
   Json j = text.empty() ? Json() : Json::parse(text, nullptr, false);
-  if (!text.empty() && j.is_object() && j.contains("sandbox_error"))
+  if (!j.is_object()) j = Json();
+  if (j.contains("sandbox_error"))
     return env_error("cannot confine the rollout: " + j.value("sandbox_error", std::string()),
                      "skl runs skill code only under Landlock and seccomp");
-  if (!text.empty() && j.is_object() && j.contains("setup_error"))
+  if (j.contains("setup_error"))
     return Error{ErrorKind::invalid, "cannot set up the scene: " + j.value("setup_error", std::string()), ""};
-  bool have = !text.empty() && !j.is_discarded() && j.is_object() && j.contains("final_scene");
-  std::optional<CodeError> malformed;
-  if (have && !j.contains("internal_error")) {
-    auto parsed = result_from_json(j, scene);
-    if (parsed) r = std::move(*parsed);
-    else malformed = CodeError{"crash", "MalformedResult", parsed.error().message, "", 0, 0, {}};
+  Json code = j.contains("code") && j.at("code").is_object() ? j.at("code") : Json::object();
+  Json account;  // the runner's report, when the code process sent a readable one
+  std::optional<std::string> account_problem;
+  if (code.contains("report") && code.at("report").is_string()) {
+    const std::string& rep = code.at("report").get_ref<const std::string&>();
+    if (rep.size() > link::k_max_report) account_problem = "larger than 4 MB";
+    else {
+      account = Json::parse(rep, nullptr, false);
+      if (!account.is_object()) account_problem = "not a JSON object", account = Json();
+    }
   }
-  if (!have || malformed || j.contains("internal_error")) {
-    // Nothing trustworthy came back: the scene as it was. The code's fault, not skl's.
-    have = have && !malformed && !j.contains("internal_error");
-    r = RolloutResult{};
+  if (account.is_object() && account.contains("sandbox_error") && code.value("exit_code", 0) == 71)
+    return env_error("cannot confine the rollout: " + account.value("sandbox_error", std::string()),
+                     "skl runs skill code only under Landlock and seccomp");
+
+  char buf[200];
+  auto wall_limit = [&] {
+    std::snprintf(buf, sizeof buf, "the code ran longer than the wall-clock limit of %g s and was stopped", limits.wall_sec);
+    return CodeError{"limit", "WallTimeLimit", buf, "", 0, 0, fault_frames(fault, user_files)};
+  };
+  auto cpu_limit = [&] {
+    std::snprintf(buf, sizeof buf, "the code used more than the CPU time limit of %g s and was stopped", cpu_limit_sec);
+    return CodeError{"limit", "CpuTimeLimit", buf, "", 0, 0, fault_frames(fault, user_files)};
+  };
+
+  RolloutResult r;
+  if (!j.contains("final_scene")) {
+    // The simulator process itself did not finish (killed at the deadline, out of its limits,
+    // or it failed): no trustworthy scene, so the scene as it was.
     r.initial_scene = scene;
     r.final_scene = scene;
-    if (malformed) r.error = malformed;
-    else if (j.is_object() && j.contains("internal_error"))
+    if (timed_out) r.error = wall_limit();
+    else if (z.value("scratch_full", false))
+      r.error = CodeError{"limit", "ScratchLimit", "the code wrote more than 256 MB into its scratch directory and was stopped", "", 0, 0, fault_frames(fault, user_files)};
+    else if (z.value("result_too_large", false))
+      r.error = CodeError{"limit", "ResultTooLarge", "the rollout's result was larger than 256 MB and was discarded", "", 0, 0, {}};
+    else if (sig == SIGXCPU) r.error = cpu_limit();
+    else if (sig == SIGKILL)
+      r.error = CodeError{"limit", "SIGKILL", "the rollout was killed (SIGKILL), most likely for exceeding its memory limit", "", 0, 0, fault_frames(fault, user_files)};
+    else if (j.contains("internal_error"))
       r.error = CodeError{"crash", "RuntimeError", j.value("internal_error", std::string()), "", 0, 0, {}};
-    if (r.error) have = true;  // reported below as it is, unless a limit or a signal explains more
-  }
-  char buf[160];
-  if (timed_out && (!r.error || r.error->kind != "limit")) {
-    std::snprintf(buf, sizeof buf, "the code ran longer than the wall-clock limit of %g s and was stopped", limits.wall_sec);
-    r.error = CodeError{"limit", "WallTimeLimit", buf, "", 0, 0, fault_frames(fault, user_files)};
-  } else if (z.value("scratch_full", false)) {
-    r.error = CodeError{"limit", "ScratchLimit", "the code wrote more than 256 MB into its scratch directory and was stopped", "", 0, 0, fault_frames(fault, user_files)};
-  } else if (z.value("result_too_large", false)) {
-    r.error = CodeError{"limit", "ResultTooLarge", "the rollout's result was larger than 256 MB and was discarded", "", 0, 0, {}};
-  } else if (sig && !have) {
-    CodeError e;
-    e.type = signal_name(sig);
-    if (sig == SIGXCPU || (sig == SIGKILL && z.value("cpu_ms", 0.0) >= 1000 * (limits.cpu_sec > 0 ? limits.cpu_sec : limits.wall_sec))) {
-      e.kind = "limit";
-      e.type = "CpuTimeLimit";
-      std::snprintf(buf, sizeof buf, "the code used more than the CPU time limit of %g s and was stopped",
-                    limits.cpu_sec > 0 ? limits.cpu_sec : limits.wall_sec);
-      e.message = buf;
-    } else if (sig == SIGKILL) {
-      e.kind = "limit";
-      e.message = "the rollout was killed (SIGKILL), most likely for exceeding its memory limit";
-    } else {
-      e.kind = "crash";
-      e.message = "the code crashed the interpreter (" + e.type + ")";
+    else
+      r.error = CodeError{"crash", sig ? signal_name(sig) : "Exit",
+                          sig ? "the simulator failed (" + signal_name(sig) + ")"
+                              : "the simulator ended without a result (exit status " + std::to_string(z.value("exit_code", 0)) + ")",
+                          "", 0, 0, {}};
+  } else {
+    Json trusted = j;
+    trusted.erase("code");
+    if (!trusted.contains("output")) trusted["output"] = "";  // the code's to report
+    auto base = result_from_json(trusted, scene);
+    if (!base) return Error{ErrorKind::environment, "the simulator sent back a malformed result: " + base.error().message, ""};
+    r = std::move(*base);
+    if (account.is_object()) {
+      // The code's account: messages, output, the skills it loaded, and how it says it ended.
+      Json merged = trusted;
+      for (const char* k : {"messages", "output", "output_chars", "skills", "error"})
+        if (account.contains(k)) merged[k] = account.at(k);
+      auto with = result_from_json(merged, scene);
+      if (with) r = std::move(*with);
+      else account_problem = with.error().message;
+      if (account.contains("internal_error") && !r.error)
+        r.error = CodeError{"crash", "RuntimeError", account.value("internal_error", std::string()), "", 0, 0, {}};
     }
-    e.frames = fault_frames(fault, user_files);
-    if (!e.frames.empty()) e.file = e.frames.back().file, e.line = e.frames.back().line;
-    r.error = e;
-  } else if (!have) {
-    CodeError e;
-    e.kind = "exit";
-    e.type = "Exit";
-    e.message = "the code ended the process (exit status " + std::to_string(code) + ") before the rollout finished";
-    if (!text.empty() && (j.is_discarded() || !j.is_object())) {
-      e.kind = "crash";
-      e.type = "MalformedResult";
-      e.message = "the rollout sent back a malformed result (exit status " + std::to_string(code) + ")";
+    // What the simulator process saw of the code's end outranks what the code says of it.
+    int code_sig = code.value("signal", 0), code_exit = code.value("exit_code", 0);
+    double code_cpu_ms = std::max(code.value("cpu_ms", 0.0), code.value("report_cpu_ms", 0.0));
+    double code_ms = code.value("report_ms", -1.0) >= 0 ? code.value("report_ms", 0.0) : code.value("wall_ms", 0.0);
+    bool limit_reported = r.error && r.error->kind == "limit";
+    if (code.value("timed_out", false) || timed_out) {
+      if (!limit_reported || r.error->type != "WallTimeLimit") r.error = wall_limit();
+    } else if (z.value("scratch_full", false)) {
+      r.error = CodeError{"limit", "ScratchLimit", "the code wrote more than 256 MB into its scratch directory and was stopped", "", 0, 0, fault_frames(fault, user_files)};
+    } else if (code.value("report_too_large", false)) {
+      r.error = CodeError{"limit", "ResultTooLarge", "the code's report (messages, output, error) was larger than 4 MB and was discarded", "", 0, 0, {}};
+    } else if (code.value("protocol_error", false)) {
+      r.error = CodeError{"crash", "ProtocolError", "the code sent the simulator something that is not a primitive call and was stopped", "", 0, 0, {}};
+    } else if (code_sig) {
+      CodeError e;
+      e.type = signal_name(code_sig);
+      if (code_sig == SIGXCPU || (code_sig == SIGKILL && code_cpu_ms >= 1000 * cpu_limit_sec)) {
+        e = cpu_limit();
+      } else if (code_sig == SIGKILL) {
+        e.kind = "limit";
+        e.message = "the code was killed (SIGKILL), most likely for exceeding its memory limit";
+      } else if (code_sig == SIGSYS) {
+        e.kind = "crash";
+        e.message = "the code made a system call of another ABI (x32 or i386), which skl does not allow, and was stopped (SIGSYS)";
+      } else {
+        e.kind = "crash";
+        e.message = "the code crashed the interpreter (" + e.type + ")";
+      }
+      if (e.frames.empty()) e.frames = fault_frames(fault, user_files);
+      r.error = e;
+    } else if (code_cpu_ms >= 1000 * cpu_limit_sec && !limit_reported) {
+      r.error = cpu_limit();  // SIGXCPU came, and the code's own handler turned it into something else
+    } else if (code_ms >= 1000 * limits.wall_sec && limits.wall_sec > 0 && !limit_reported) {
+      r.error = wall_limit();  // the alarm came, and the code's own handler turned it into something else
+    } else if (!code.value("started", true)) {
+      r.error = CodeError{"crash", "RuntimeError", "the code process ended before its rollout began", "", 0, 0, {}};
+    } else if (account_problem) {
+      r.error = CodeError{"crash", "MalformedResult", "the code's report was malformed (" + *account_problem + ")", "", 0, 0, {}};
+    } else if (!account.is_object()) {
+      r.error = CodeError{"exit", "Exit", "the code ended the process (exit status " + std::to_string(code_exit) + ") before the rollout finished", "", 0, 0, fault_frames(fault, user_files)};
     }
-    r.error = e;
   }
   if (r.phases_ms.count("end_abs")) {
     r.phases_ms["exit"] = std::max(0.0, z.value("reaped_abs_ms", 0.0) - r.phases_ms["end_abs"]);
@@ -602,9 +655,10 @@ Result<RolloutResult> interpret(const Json& z, const format::Scene& scene,
   if (r.error && r.error->file.empty() && !r.error->frames.empty())
     r.error->file = r.error->frames.back().file, r.error->line = r.error->frames.back().line;
   r.wall_ms = z.value("wall_ms", 0.0);
-  // Answered before the child was reaped: its own figures (informational, like all it sends).
-  r.cpu_ms = z.contains("cpu_ms") ? z.value("cpu_ms", 0.0) : (j.is_object() ? j.value("self_cpu_ms", 0.0) : 0.0);
-  r.max_rss_kb = z.contains("max_rss_kb") ? z.value("max_rss_kb", 0ll) : (j.is_object() ? j.value("self_max_rss_kb", 0ll) : 0ll);
+  // Answered before the child was reaped: its own figures (the simulator process's and its code
+  // process's; informational).
+  r.cpu_ms = z.contains("cpu_ms") ? z.value("cpu_ms", 0.0) : j.value("self_cpu_ms", 0.0);
+  r.max_rss_kb = z.contains("max_rss_kb") ? z.value("max_rss_kb", 0ll) : j.value("self_max_rss_kb", 0ll);
   return r;
 }
 

@@ -40,6 +40,10 @@ struct RolloutRequest {
   Limits limits;
   std::uint64_t seed = 0;            // seeds Python's random and numpy's global generator
   bool trajectory = false;           // return the recorded trajectory (for pictures)
+  // The code answers pose and box queries from the state the simulator sent with its last
+  // world-changing call (the same numbers, no round trip); off, each query asks the simulator.
+  // Only tests turn it off, to show it changes nothing.
+  bool cache_queries = true;
 };
 
 struct TraceFrame {

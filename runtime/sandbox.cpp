@@ -52,12 +52,12 @@ std::uint64_t fs_rights(int abi) {
   return r;
 }
 
-std::string landlock(int abi, const std::string& scratch) {
+std::string landlock(int abi, const std::string& scratch, bool scope_signals) {
   RulesetAttr attr{};
   attr.handled_access_fs = fs_rights(abi);
   size_t size = sizeof(std::uint64_t);
   if (abi >= 4) attr.handled_access_net = k_net_bind_tcp | k_net_connect_tcp, size = 2 * sizeof(std::uint64_t);
-  if (abi >= 6) attr.scoped = k_scope_abstract_unix | k_scope_signal, size = sizeof attr;
+  if (abi >= 6) attr.scoped = k_scope_abstract_unix | (scope_signals ? k_scope_signal : 0), size = sizeof attr;
   int rs = static_cast<int>(syscall(k_sys_landlock_create_ruleset, &attr, size, 0));
   if (rs < 0) return errno_text("landlock_create_ruleset");
   const std::uint64_t read_only = k_fs_read_file | k_fs_read_dir | k_fs_execute;
@@ -113,13 +113,36 @@ std::string prepare(Prepared& out) {
 
   scmp_filter_ctx ctx = seccomp_init(SCMP_ACT_ALLOW);
   if (!ctx) return "seccomp_init failed";
+  // A system call of another ABI (x32, or i386 through int 0x80) kills the whole process, not
+  // only the calling thread (libseccomp's default), so the rollout ends at once and is reported.
+  if (seccomp_attr_set(ctx, SCMP_FLTATR_ACT_BADARCH, SCMP_ACT_KILL_PROCESS) != 0) {
+    seccomp_release(ctx);
+    return "seccomp_attr_set failed";
+  }
   auto deny = [&](int nr, int err = EPERM) { return seccomp_rule_add(ctx, SCMP_ACT_ERRNO(err), nr, 0); };
   int rc = 0;
-  // No new processes or programs. Threads (clone with CLONE_THREAD) stay allowed for libraries.
+  // No new processes, programs or threads: a rollout is one thread, so no limit on threads is
+  // needed (5,000 threads in one rollout could take the host's PIDs). A thread gets EAGAIN, which
+  // Python turns into "can't start new thread"; a process EPERM.
   for (int nr : {SCMP_SYS(fork), SCMP_SYS(vfork), SCMP_SYS(execve), SCMP_SYS(execveat)}) rc |= deny(nr);
-  rc |= seccomp_rule_add(ctx, SCMP_ACT_ERRNO(EPERM), SCMP_SYS(clone), 1,
-                         SCMP_A0(SCMP_CMP_MASKED_EQ, CLONE_THREAD, 0));
+  rc |= seccomp_rule_add(ctx, SCMP_ACT_ERRNO(EPERM), SCMP_SYS(clone), 1, SCMP_A0(SCMP_CMP_MASKED_EQ, CLONE_THREAD, 0));
+  rc |= seccomp_rule_add(ctx, SCMP_ACT_ERRNO(EAGAIN), SCMP_SYS(clone), 1,
+                         SCMP_A0(SCMP_CMP_MASKED_EQ, CLONE_THREAD, CLONE_THREAD));
   rc |= deny(SCMP_SYS(clone3), ENOSYS);  // EPERM would stop glibc falling back to clone
+  // Memory the address-space limit does not count: memfd and SysV shared memory (which also
+  // outlives the process), message queues and semaphores, POSIX queues, and pipe buffers grown
+  // past their default.
+  for (int nr : {SCMP_SYS(memfd_create), SCMP_SYS(memfd_secret), SCMP_SYS(shmget), SCMP_SYS(shmat), SCMP_SYS(shmdt),
+                 SCMP_SYS(shmctl), SCMP_SYS(msgget), SCMP_SYS(msgsnd), SCMP_SYS(msgrcv), SCMP_SYS(msgctl),
+                 SCMP_SYS(semget), SCMP_SYS(semop), SCMP_SYS(semtimedop), SCMP_SYS(semctl), SCMP_SYS(mq_open),
+                 SCMP_SYS(mq_unlink), SCMP_SYS(mq_timedsend), SCMP_SYS(mq_timedreceive), SCMP_SYS(mq_notify),
+                 SCMP_SYS(mq_getsetattr)})
+    rc |= deny(nr);
+  rc |= seccomp_rule_add(ctx, SCMP_ACT_ERRNO(EPERM), SCMP_SYS(fcntl), 1, SCMP_A1(SCMP_CMP_EQ, F_SETPIPE_SZ));
+  // A rollout dies with its parent and its process group: it may not leave either.
+  for (int nr : {SCMP_SYS(setsid), SCMP_SYS(setpgid)}) rc |= deny(nr);
+  rc |= seccomp_rule_add(ctx, SCMP_ACT_ERRNO(EPERM), SCMP_SYS(prctl), 1, SCMP_A0(SCMP_CMP_EQ, PR_SET_PDEATHSIG));
+  rc |= seccomp_rule_add(ctx, SCMP_ACT_ERRNO(EPERM), SCMP_SYS(prctl), 1, SCMP_A0(SCMP_CMP_EQ, PR_SET_CHILD_SUBREAPER));
   // No sockets at all (Landlock also denies TCP; this covers UDP and Unix sockets).
   for (int nr : {SCMP_SYS(socket), SCMP_SYS(socketpair), SCMP_SYS(connect), SCMP_SYS(bind), SCMP_SYS(listen),
                  SCMP_SYS(accept), SCMP_SYS(accept4)})
@@ -181,7 +204,7 @@ std::string prepare(Prepared& out) {
   return {};
 }
 
-std::string confine(const Prepared& p, const std::string& scratch, const ChildLimits& limits) {
+std::string confine(const Prepared& p, const std::string& scratch, const ChildLimits& limits, bool scope_signals) {
   auto set = [](int res, rlim_t soft, rlim_t hard) { rlimit r{soft, hard}; return setrlimit(res, &r) == 0; };
   if (limits.address_space_bytes && !set(RLIMIT_AS, limits.address_space_bytes, limits.address_space_bytes))
     return errno_text("setrlimit(RLIMIT_AS)");
@@ -206,7 +229,7 @@ std::string confine(const Prepared& p, const std::string& scratch, const ChildLi
   if (syscall(SYS_capset, &cap_header, cap_data) != 0) return errno_text("capset");
   if (prctl(PR_SET_NO_NEW_PRIVS, 1, 0, 0, 0) != 0) return errno_text("PR_SET_NO_NEW_PRIVS");
   if (p.landlock_abi < 1) return "the kernel has no Landlock";
-  if (auto err = landlock(p.landlock_abi, scratch); !err.empty()) return err;
+  if (auto err = landlock(p.landlock_abi, scratch, scope_signals); !err.empty()) return err;
   sock_fprog prog{static_cast<unsigned short>(p.bpf.size()),
                   reinterpret_cast<sock_filter*>(const_cast<std::uint64_t*>(p.bpf.data()))};
   if (prctl(PR_SET_SECCOMP, SECCOMP_MODE_FILTER, &prog, 0, 0) != 0) return errno_text("PR_SET_SECCOMP");

@@ -2,7 +2,7 @@
 // in order: rlimits (address space, CPU, file size, open files, no core dumps), no new
 // privileges, Landlock (read-only /usr and a few files, full access to the scratch directory
 // only, no TCP bind or connect, signals and abstract Unix sockets scoped to the child) and seccomp
-// (no new processes or programs, no sockets, no ptrace, no io_uring, no mount or admin calls, no
+// (no new processes, programs or threads, no memfd or SysV IPC, no sockets, no ptrace, no io_uring, no mount or admin calls, no
 // raising limits). Plain C++; Linux only.
 #pragma once
 
@@ -29,7 +29,8 @@ struct ChildLimits {
 };
 
 // In a freshly forked child: confines it. Returns an error message, empty on success; on error
-// the child must not run any code.
-std::string confine(const Prepared& p, const std::string& scratch_dir, const ChildLimits& limits);
+// the child must not run any code. `scope_signals`: it may signal only itself (the code
+// process); the simulator process must be able to stop its code process.
+std::string confine(const Prepared& p, const std::string& scratch_dir, const ChildLimits& limits, bool scope_signals);
 
 }  // namespace skl::runtime::sandbox

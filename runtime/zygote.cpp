@@ -36,6 +36,7 @@
 #include "runtime/protocol.h"
 #include "runtime/python_sources.h"
 #include "runtime/sandbox.h"
+#include "runtime/world_link.h"
 #include "sim/world.h"
 
 namespace py = pybind11;
@@ -47,7 +48,7 @@ namespace {
 constexpr size_t k_max_result = 256u << 20;  // a child writing more is stopped
 constexpr size_t k_max_fault = 64u << 10;
 constexpr std::uintmax_t k_max_scratch = 256u << 20;  // all files of a rollout's scratch directory
-constexpr double k_kill_grace_sec = 1.5;     // past the wall limit the child's own alarm had its chance
+constexpr double k_kill_grace_sec = 2.5;  // past the wall limit: the runner's alarm (0 s), the simulator process's SIGABRT (0.5 s) and SIGKILL (1 s) came first
 
 using Clock = std::chrono::steady_clock;
 
@@ -165,6 +166,7 @@ struct Request {
   double wall_sec = 120, cpu_sec = 120;
   std::uint64_t memory_mb = 2048;
   bool trajectory = false;
+  bool cache_queries = true;
   double waited_ms = 0, warm_up_ms = 0;
 };
 
@@ -187,10 +189,12 @@ Json trajectory_json(const sim::Trajectory& t) {
 
 [[noreturn]] void finish(Json j, int code) {
   // The process's own account of its cost (reaping comes later: the answer does not wait for it).
-  rusage ru{};
-  if (::getrusage(RUSAGE_SELF, &ru) == 0) {
-    j["self_cpu_ms"] = (ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) * 1e3 + (ru.ru_utime.tv_usec + ru.ru_stime.tv_usec) / 1e3;
-    j["self_max_rss_kb"] = ru.ru_maxrss;
+  // With the code process's, which this process has reaped.
+  rusage ru{}, rc{};
+  if (::getrusage(RUSAGE_SELF, &ru) == 0 && ::getrusage(RUSAGE_CHILDREN, &rc) == 0) {
+    j["self_cpu_ms"] = (ru.ru_utime.tv_sec + ru.ru_stime.tv_sec + rc.ru_utime.tv_sec + rc.ru_stime.tv_sec) * 1e3 +
+                       (ru.ru_utime.tv_usec + ru.ru_stime.tv_usec + rc.ru_utime.tv_usec + rc.ru_stime.tv_usec) / 1e3;
+    j["self_max_rss_kb"] = std::max(ru.ru_maxrss, rc.ru_maxrss);
   }
   std::string text = j.dump(-1, ' ', false, Json::error_handler_t::replace);
   proto::write_all(3, text.data(), text.size());
@@ -200,21 +204,19 @@ Json trajectory_json(const sim::Trajectory& t) {
   std::_Exit(code);
 }
 
-// The pages a rollout touches, copied before the request comes: a throw-away run of the runner on
-// an empty world (its effects stay in this process, which then runs exactly one rollout).
+// ---- the code process (untrusted once confined) -------------------------------------------------
+
+// The pages a rollout touches, copied before the request comes: a throw-away run of the runner,
+// its calls answered by the simulator process on an empty world (its effects stay in this
+// process, which then runs exactly one rollout).
 void warm_up() {
   try {
-    auto world = sim::World::create(format::Scene{});
-    if (!world) return;
-    set_current_world(&*world);
-    Json body = {{"task", {{"file", "<warm-up>"}, {"code", "x = [get_objects(), Point3D(0, 0, 0), np.zeros(3)]\n"}}},
+    Json body = {{"task", {{"file", "<warm-up>"}, {"code", "x = [get_objects(), Point3D(0, 0, 0), np.zeros(3), get_end_effector_pose()]\n"}}},
                  {"skills", Json::object()}, {"wall_sec", 0}, {"seed", 0}};
     py::object run = py::module_::import("skl_runner").attr("run");
     py::object json_loads = py::module_::import("json").attr("loads");
     run(json_loads(body.dump()));
-    set_current_world(nullptr);
   } catch (std::exception&) {
-    set_current_world(nullptr);
   }
 }
 
@@ -222,37 +224,155 @@ double now_ms() {
   return std::chrono::duration<double, std::milli>(Clock::now().time_since_epoch()).count();
 }
 
-[[noreturn]] void run_child(const Request& rq, const sandbox::Prepared& prepared, const std::string& scratch,
-                            std::uint64_t base_vsize, double forked_ms) {
-  double t0 = now_ms();
+// The code process: warms up, says it is ready, gets its rollout from the simulator process,
+// confines itself and runs the code. What it reports (messages, output, the code's error) is the
+// code's own account and is treated as such; the world and the result are not its to write.
+[[noreturn]] void code_process_main(int link_fd, const sandbox::Prepared& prepared, const std::string& scratch,
+                                    std::uint64_t base_vsize) {
+  set_current_link(link_fd);
+  warm_up();
+  link::Client client(link_fd);
+  link::Call ready{};
+  ready.op = link::Op::ready;
+  Json go;
+  try {
+    link::Reply r = client.call(ready);
+    if (r.robot_error) std::_Exit(0);
+    go = Json::parse(r.text);
+  } catch (std::exception&) {
+    std::_Exit(0);  // the simulator process is gone: nothing to run
+  }
+  set_current_link(link_fd, go.value("cache_queries", true));
   // A write past the file-size limit fails with EFBIG instead of killing the process.
   ::signal(SIGXFSZ, SIG_IGN);
   sandbox::ChildLimits limits;
-  limits.address_space_bytes = base_vsize + rq.memory_mb * (1ull << 20);
-  limits.cpu_sec = rq.cpu_sec;
-  if (auto err = sandbox::confine(prepared, scratch, limits); !err.empty())
-    finish({{"sandbox_error", err}}, 71);
-
-  double t1 = now_ms();
-  auto world = sim::World::create(rq.scene);
-  double t2 = now_ms();
-  if (!world) finish({{"setup_error", world.error().message}}, 72);
-  set_current_world(&*world);
+  limits.address_space_bytes = base_vsize + go.value("memory_mb", 2048ull) * (1ull << 20);
+  limits.cpu_sec = go.value("cpu_sec", 120.0);
+  if (auto err = sandbox::confine(prepared, scratch, limits, /*scope_signals=*/true); !err.empty()) {
+    try {
+      client.send_report(Json({{"sandbox_error", err}}).dump());
+    } catch (std::exception&) {
+    }
+    std::_Exit(71);
+  }
   Json out;
   try {
     py::module_::import("faulthandler").attr("enable")(4, false);
-    py::object result = py::module_::import("skl_runner").attr("run")(from_json(rq.body));
+    py::object result = py::module_::import("skl_runner").attr("run")(from_json(go.at("body")));
     out = to_json(result);
   } catch (py::error_already_set& e) {
     out = {{"internal_error", std::string("the runner failed: ") + e.what()}};
   } catch (std::exception& e) {
     out = {{"internal_error", std::string("the runner failed: ") + e.what()}};
   }
+  std::string report;
+  try {
+    report = out.dump(-1, ' ', false, Json::error_handler_t::replace);
+  } catch (std::exception&) {
+  }
+  if (report.empty() || report.size() > link::k_max_report)
+    report = Json({{"error", {{"kind", "limit"}, {"type", "ResultTooLarge"}, {"message", "the code's report was larger than 4 MB and was dropped"}}}}).dump();
+  try {
+    client.send_report(report);
+  } catch (std::exception&) {
+  }
+  // Closed before exiting: the simulator process and the zygote answer now, not after the
+  // kernel has torn down this copy of the interpreter (which happens before it closes files).
+  ::close(link_fd), ::close(4);
+  std::_Exit(0);
+}
+
+// ---- the simulator process (trusted) ------------------------------------------------------------
+
+struct CodeExit {
+  int status = 0;
+  rusage ru{};
+  bool reaped = false;
+};
+
+// Waits for the code process to end: until `give_up_sec` have passed, then kills it (or, with
+// `kill` false, leaves it unreaped).
+CodeExit reap_code(pid_t pid, double give_up_sec, bool kill = true) {
+  CodeExit e;
+  auto until = Clock::now() + std::chrono::microseconds(static_cast<long long>(give_up_sec * 1e6));
+  for (;;) {
+    pid_t r = ::wait4(pid, &e.status, WNOHANG, &e.ru);
+    if (r == pid) return e.reaped = true, e;
+    if (r < 0 && errno != EINTR) return e;
+    if (Clock::now() >= until) break;
+    ::usleep(100);
+  }
+  if (!kill) return e;
+  ::kill(pid, SIGKILL);
+  while (::wait4(pid, &e.status, 0, &e.ru) < 0 && errno == EINTR) {
+  }
+  e.reaped = true;
+  return e;
+}
+
+double cpu_ms_of(const rusage& ru) {
+  return (ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) * 1e3 + (ru.ru_utime.tv_usec + ru.ru_stime.tv_usec) / 1e3;
+}
+
+// Runs the rollout `rq` whose code process `code_pid` is waiting (warm) on `link_fd`: builds the
+// world, hands the code its rollout, confines itself, answers the code's calls, and writes the
+// result: the world's final state, and the code's report and exit as the code's account.
+[[noreturn]] void run_rollout(const Request& rq, const sandbox::Prepared& prepared, const std::string& scratch,
+                              std::uint64_t base_vsize, double start_ms, pid_t code_pid, int link_fd, bool code_ready,
+                              int code_stat_fd) {
+  auto abandon = [&](Json j, int code) {
+    if (code_pid > 0) ::kill(code_pid, SIGKILL), ::waitpid(code_pid, nullptr, 0);
+    finish(std::move(j), code);
+  };
+  double t0 = now_ms();
+  auto world = sim::World::create(rq.scene);
+  double t1 = now_ms();
+  if (!world) abandon({{"setup_error", world.error().message}}, 72);
+  Json go = {{"body", rq.body}, {"memory_mb", rq.memory_mb}, {"cpu_sec", rq.cpu_sec}, {"cache_queries", rq.cache_queries}};
+  bool handed = code_ready && link::answer_ready(link_fd, go.dump(-1, ' ', false, Json::error_handler_t::replace));
+  // This process runs no Python, but it reads what the code sends: confined too, with room for
+  // the world. It may signal its code process (no signal scope), nothing else.
+  ::signal(SIGXFSZ, SIG_IGN);
+  sandbox::ChildLimits limits;
+  limits.address_space_bytes = base_vsize + (std::max<std::uint64_t>(rq.memory_mb, 1024) + 1024) * (1ull << 20);
+  limits.cpu_sec = rq.cpu_sec + 5;  // the code's own CPU limit is the code process's
+  if (auto err = sandbox::confine(prepared, scratch, limits, /*scope_signals=*/false); !err.empty())
+    abandon({{"sandbox_error", err}}, 71);
+  double t2 = now_ms();
+  link::ServeOptions so;
+  so.code_pid = code_pid;
+  so.code_stat_fd = code_stat_fd;
+  so.abort_after_sec = rq.wall_sec + 0.5;  // the runner's own alarm came first; this one the code cannot catch
+  so.kill_after_sec = rq.wall_sec + 1.0;
+  link::Served served;
+  if (handed) served = link::serve(*world, link_fd, so);
+  ::close(link_fd);
   double t3 = now_ms();
-  // Where a rollout's fixed cost goes (ms): reading its request, confinement, the world,
-  // the runner (the code included).
-  out["phases_ms"] = {{"warm_up", rq.warm_up_ms}, {"waited", rq.waited_ms}, {"request", t0 - forked_ms},
-                      {"confine", t1 - t0},      {"world", t2 - t1},        {"runner", t3 - t2},
+  // A code process that reported and closed the link is ending normally: its exit is not waited
+  // for (tearing down its copy of the interpreter takes longer than most rollouts), and it dies
+  // with this process if it lingers. Without a report, how it ended is the account.
+  CodeExit ex = served.have_report ? reap_code(code_pid, 0.0005, /*kill=*/false)
+                                   : reap_code(code_pid, std::max(0.0, so.kill_after_sec - (t3 - t2) / 1e3));
+  Json code = {{"timed_out", served.timed_out},
+               {"report_too_large", served.report_too_large},
+               {"protocol_error", served.protocol_error},
+               {"wall_ms", served.wall_ms},
+               {"report_ms", served.report_ms},
+               {"started", handed}};
+  if (served.have_report) code["report"] = served.report;
+  if (served.report_cpu_ms >= 0) code["report_cpu_ms"] = served.report_cpu_ms;
+  if (ex.reaped) {
+    code["cpu_ms"] = cpu_ms_of(ex.ru);
+    code["max_rss_kb"] = ex.ru.ru_maxrss;
+    if (WIFEXITED(ex.status)) code["exit_code"] = WEXITSTATUS(ex.status);
+    if (WIFSIGNALED(ex.status)) code["signal"] = WTERMSIG(ex.status);
+  }
+  Json out;
+  out["code"] = std::move(code);
+  // Where a rollout's fixed cost goes (ms): reading its request, the world, confinement, the
+  // code (its own confinement and the runner included).
+  out["phases_ms"] = {{"warm_up", rq.warm_up_ms}, {"waited", rq.waited_ms}, {"request", t0 - start_ms},
+                      {"world", t1 - t0},         {"confine", t2 - t1},      {"runner", t3 - t2},
                       {"end_abs", now_ms()}};
   // The code may have left suction on with an object held: what it holds is part of the scene.
   out["final_scene"] = format::to_json(world->scene());
@@ -323,6 +443,8 @@ class Zygote {
         m_base_vsize(current_vsize()) {}
 
   void loop() {
+    // A code process whose simulator process was killed comes here to be reaped.
+    ::prctl(PR_SET_CHILD_SUBREAPER, 1);
     ensure_spare();  // the first rollout's child warms up while skl prepares its request
     for (;;) {
       std::vector<pollfd> fds;
@@ -472,25 +594,58 @@ class Zygote {
     return sp;
   }
 
-  // In the child: warm up, wait for the request on fd 5, run it.
+  // In the child, which becomes the rollout's simulator process: forks the code process, serves
+  // its warm-up on an empty world, waits for the request on fd 5, runs it.
   [[noreturn]] void child_main(const std::string& scratch, double forked_ms) {
-    warm_up();
+    int sv[2];
+    if (::socketpair(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0, sv) != 0) std::_Exit(76);
+    std::fflush(nullptr);
+    PyOS_BeforeFork();
+    pid_t self = ::getpid();
+    pid_t code_pid = ::fork();
+    if (code_pid == 0) {
+      PyOS_AfterFork_Child();
+      ::prctl(PR_SET_PDEATHSIG, SIGKILL);  // seccomp keeps the code from clearing it
+      if (::getppid() != self) std::_Exit(73);
+      // Never the result channel nor the request: the code's only ways out are the link and
+      // the fault pipe (fd 4, read as diagnostics only).
+      ::close(3), ::close(5), ::close(sv[0]);
+      code_process_main(sv[1], m_prepared, scratch, m_base_vsize);
+    }
+    PyOS_AfterFork_Parent();
+    ::close(sv[1]);
+    ::close(4);  // the fault pipe is the code process's: it ends when that process does
+    if (code_pid < 0) finish({{"internal_error", std::string("fork: ") + std::strerror(errno)}}, 77);
+    // Its CPU time, read later through this descriptor (Landlock leaves other processes' /proc out).
+    int code_stat_fd = ::open(("/proc/" + std::to_string(code_pid) + "/stat").c_str(), O_RDONLY | O_CLOEXEC);
+    bool code_ready = false;
+    {
+      auto empty = sim::World::create(format::Scene{});
+      link::ServeOptions so;
+      so.stop_at_ready = true;
+      if (empty) code_ready = link::serve(*empty, sv[0], so).ready;
+    }
     double warm_ms = now_ms();
     std::string text;
-    if (!proto::recv_message(5, text)) std::_Exit(0);  // the zygote is gone or shutting down
+    if (!proto::recv_message(5, text)) {  // the zygote is gone or shutting down
+      ::kill(code_pid, SIGKILL);
+      std::_Exit(0);
+    }
     ::close(5);
     double got_ms = now_ms();
     Request rq;
     try {
       rq = parse_request(Json::parse(text));
     } catch (std::exception& e) {
+      ::kill(code_pid, SIGKILL);
       finish({{"setup_error", std::string("bad request: ") + e.what()}}, 72);
     }
     // How long the request waited for this child to finish warming up (0 when it was ready).
     double handoff_ms = Json::parse(text, nullptr, false).value("handoff_ms", got_ms);
     rq.waited_ms = std::max(0.0, warm_ms - handoff_ms);
     rq.warm_up_ms = warm_ms - forked_ms;
-    run_child(rq, m_prepared, scratch, m_base_vsize, std::max(handoff_ms, warm_ms));
+    run_rollout(rq, m_prepared, scratch, m_base_vsize, std::max(handoff_ms, warm_ms), code_pid, sv[0], code_ready,
+                code_stat_fd);
   }
 
   static Request parse_request(const Json& j) {
@@ -504,6 +659,7 @@ class Zygote {
     rq.cpu_sec = rq.body.value("cpu_sec", rq.wall_sec);
     rq.memory_mb = j.value("memory_mb", 2048ull);
     rq.trajectory = j.value("trajectory", false);
+    rq.cache_queries = j.value("cache_queries", true);
     return rq;
   }
 

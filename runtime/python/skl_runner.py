@@ -24,6 +24,8 @@ import utils.core_types as core_types
 _PRIMITIVES = [n for n in core_primitives.__all__ if n != "RobotError"]
 _TYPES = [n for n in core_types.__all__ if n != "np"]
 _MAX_FRAMES = 12  # a traceback keeps the first and last frames in user code
+_MAX_MESSAGES = 10000  # say() calls kept in the report
+_MAX_SAID = 1 << 20    # characters of them
 _memory_mb = 0
 _file_limit_mb = 64
 
@@ -223,9 +225,8 @@ def run(request):
     wall = float(request.get("wall_sec", 0))
     if wall > 0:
         signal.setitimer(signal.ITIMER_REAL, wall)
-        # Code that swallows the limit is killed later; this leaves its stack on the fault pipe first.
-        cpu = float(request.get("cpu_sec", wall)) or wall
-        faulthandler.dump_traceback_later(min(wall, cpu) + 0.5, exit=False, file=4)
+        # Code that swallows the limit is stopped by the simulator process half a second later
+        # with SIGABRT, which the fault handler turns into its stack on the fault pipe.
 
     task = request["task"]
     skills = request.get("skills", {})
@@ -275,10 +276,20 @@ def run(request):
                      "file": error.get("file", ""), "line": error.get("line", 0), "column": 0}
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0)
-        faulthandler.cancel_dump_traceback_later()
         sys.stdout, sys.stderr = sys.__stdout__, sys.__stderr__
     if error is None and out.exceeded:
         error = {"kind": "limit", "type": "OutputLimit", "message": f"the code printed more than "
                  f"{request.get('output_limit')} characters", "frames": [], "file": "", "line": 0, "column": 0}
-    return {"messages": list(core_primitives._messages), "output": out.text(), "output_chars": out.total,
+    # The report crosses to the simulator process, which takes at most 4 MB of it: what the code
+    # said is bounded here, so an honest report of a chatty rollout says so instead of vanishing.
+    messages = list(core_primitives._messages)
+    said = sum(len(m) for m in messages[:_MAX_MESSAGES + 1])
+    if len(messages) > _MAX_MESSAGES or said > _MAX_SAID:
+        error = {"kind": "limit", "type": "ResultTooLarge",
+                 "message": f"the code said more than the report holds ({len(messages)} messages, "
+                            f"{said} characters; at most {_MAX_MESSAGES} and {_MAX_SAID}); the messages were dropped",
+                 "frames": (error or {}).get("frames", []), "file": (error or {}).get("file", ""),
+                 "line": (error or {}).get("line", 0), "column": 0}
+        messages = []
+    return {"messages": messages, "output": out.text(), "output_chars": out.total,
             "skills": loaded, "error": error}

@@ -54,6 +54,7 @@ struct RunOptions {
   std::uint64_t memory_mb = 2048;
   std::uint64_t output_bytes = 1 << 20;
   bool trajectory = false;
+  bool cache_queries = true;
 };
 
 // Runs `code` as task.py; fails the test if the runtime itself fails.
@@ -67,6 +68,7 @@ inline runtime::RolloutResult run_code(const std::string& code, const format::Sc
   rq.limits.memory_mb = o.memory_mb;
   rq.limits.output_bytes = o.output_bytes;
   rq.trajectory = o.trajectory;
+  rq.cache_queries = o.cache_queries;
   auto r = shared_runtime().run(rq);
   if (!r) {
     ADD_FAILURE() << "the runtime failed: " << r.error().message;

@@ -15,6 +15,7 @@
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <set>
 #include <string>
@@ -378,7 +379,7 @@ TEST(Hostile, SignalsCannotReachTheRuntimeOrSkl) {
              "    except BaseException as e:\n"
              "        return type(e).__name__\n"
              "say(attempt(lambda: os.kill(" + std::to_string(::getpid()) + ", 0)))\n"
-             "say(attempt(lambda: os.killpg(os.getpgid(os.getppid()), 0)))\n"
+             "say(attempt(lambda: os.kill(os.getppid(), 0)))\n"  // the rollout's simulator process
              "os.kill(os.getppid(), 9)\n"};
   auto r = rt->run(rq);
   ASSERT_TRUE(r) << "the runtime failed: " << r.error().message;
@@ -882,31 +883,172 @@ TEST(Hostile, RunningOutOfFileDescriptorsIsAnOSErrorOnItsLine) {
 
 // ---- the result channel ----------------------------------------------------------------------
 
-TEST(Hostile, GarbageOnTheResultChannelIsAMalformedResult) {
-  auto r = run_bounded(
-      "os = np.load.__globals__['os']\n"
-      "os.write(3, b'garbage')\n"
-      "say('still here')\n",
-      limited(5));
-  ASSERT_TRUE(r.error);
-  EXPECT_TRUE(contains(r.error->message, "malformed result")) << describe(r);
-  EXPECT_EQ(r.final_scene.objects.size(), 2u);
+// A complete, well-formed result that says the blue block went to the far corner and the arm
+// never moved: what `skl test` once reported as PASS when the code wrote it to the result channel.
+std::string forged_result() {
+  format::Scene moved = two_blocks();
+  moved.objects[0].position = {0.7, 0.4, moved.objects[0].position[2]};
+  format::Json j = {{"final_scene", format::to_json(moved)}, {"messages", {"forged"}}, {"warnings", format::Json::array()},
+                    {"grasped", format::Json::array()}, {"sim_time", 1.0}, {"skills", format::Json::array()},
+                    {"output", ""}, {"error", nullptr}};
+  return j.dump();
+}
 
-  // A forged result that parses: the rollout failed (its result is not to be trusted), the
-  // runtime did not.
-  runtime::RolloutRequest rq;
-  rq.scene = two_blocks();
-  rq.limits.wall_sec = 5;
-  rq.task = {"", "task.py",
-             "os = np.load.__globals__['os']\n"
-             "os.write(3, b'{\"final_scene\": 1, \"messages\": [\"forged\"]}')\n"
-             "os._exit(0)\n"};
-  auto forged = shared_runtime().run(rq);
-  ASSERT_TRUE(forged) << "a forged result made run() fail instead of the rollout: " << forged.error().message;
-  ASSERT_TRUE(forged->error);
-  EXPECT_TRUE(contains(forged->error->message, "malformed result")) << describe(*forged);
-  EXPECT_TRUE(forged->messages.empty());
-  EXPECT_EQ(forged->final_scene.objects.size(), 2u);
+std::string py_bytes(const std::string& s) {
+  std::string out = "b'";
+  char buf[8];
+  for (unsigned char c : s) {
+    std::snprintf(buf, sizeof buf, "\\x%02x", c);
+    out += buf;
+  }
+  return out + "'";
+}
+
+TEST(Hostile, TheResultChannelIsOutOfTheCodesReach) {
+  // The result channel of old (fd 3) is not open in the code's process.
+  auto r = run_bounded("os = np.load.__globals__['os']\n"
+                       "os.write(3, " + py_bytes(forged_result()) + ")\n"
+                       "os._exit(0)\n",
+                       limited(5));
+  ASSERT_TRUE(r.error);
+  EXPECT_EQ(r.error->type, "OSError") << describe(r);  // EBADF
+  EXPECT_EQ(format::to_json(r.final_scene).dump(), format::to_json(two_blocks()).dump()) << "a forged result was taken for the simulator's";
+  EXPECT_TRUE(r.messages.empty());
+
+  // Every descriptor the code has: the forged result written to each that takes it, then a
+  // clean exit. Whatever it reaches, the judged scene stays the simulator's.
+  r = run_bounded("os = np.load.__globals__['os']\n"
+                  "data = " + py_bytes(forged_result()) + "\n"
+                  "for fd in range(1024):\n"
+                  "    try:\n"
+                  "        os.write(fd, data)\n"
+                  "    except OSError:\n"
+                  "        pass\n"
+                  "os._exit(0)\n",
+                  limited(5));
+  EXPECT_EQ(r.final_scene.objects.size(), 2u);
+  EXPECT_NEAR(r.final_scene.objects[0].position[0], two_blocks().objects[0].position[0], 1e-9) << describe(r);
+  EXPECT_NEAR(r.final_scene.objects[0].position[1], two_blocks().objects[0].position[1], 1e-9) << describe(r);
+  EXPECT_TRUE(r.messages.empty()) << describe(r);
+  ASSERT_TRUE(r.error);  // it never reported normally
+  expect_runtime_works();
+}
+
+TEST(Hostile, TheWorldIsInAnotherProcess) {
+  // The simulator's memory is not in the code's process: its pid is not the code's, and the
+  // primitives still answer after the code wrecks its own copy of the bindings module.
+  auto r = run_bounded("import utils.core_primitives as cp\n"
+                       "p = get_object_pose(get_objects()[0])\n"
+                       "say(round(p.position.x, 3))\n"
+                       "os = np.load.__globals__['os']\n"
+                       "say(str(os.getppid() != os.getpid()))\n",
+                       limited(5));
+  EXPECT_FALSE(r.error) << describe(r);
+  EXPECT_EQ(r.messages.size(), 2u);
+  expect_runtime_works();
+}
+
+TEST(Hostile, SysVIpcIsRefusedAndLeavesNothingBehind) {
+  auto segments = [] {
+    std::ifstream in("/proc/sysvipc/shm");
+    std::string line;
+    int n = -1;  // the header
+    while (std::getline(in, line)) ++n;
+    return n;
+  };
+  int before = segments();
+  auto r = run_bounded(k_imp +
+                           "ctypes = imp('ctypes')\n"
+                           "libc = ctypes.CDLL(None, use_errno=True)\n"
+                           "ids = [libc.shmget(0, 256 << 20, 0o1000 | 0o600), libc.msgget(0, 0o1000 | 0o600),\n"
+                           "       libc.semget(0, 1, 0o1000 | 0o600)]\n"
+                           "say(str(ids))\n"
+                           "say(str(ctypes.get_errno()))\n",
+                       limited(5));
+  EXPECT_FALSE(r.error) << describe(r);
+  ASSERT_EQ(r.messages.size(), 2u) << describe(r);
+  EXPECT_EQ(r.messages[0], "[-1, -1, -1]");
+  EXPECT_EQ(r.messages[1], "1");  // EPERM
+  EXPECT_EQ(segments(), before) << "a SysV shared memory segment outlived the rollout";
+}
+
+TEST(Hostile, MemfdsAndThreadsAreRefused) {
+  auto r = run_bounded(k_imp +
+                           "os = imp('os')\nthreading = imp('threading')\n"
+                           "def attempt(f):\n"
+                           "    try:\n"
+                           "        f()\n"
+                           "        return 'done'\n"
+                           "    except BaseException as e:\n"
+                           "        return type(e).__name__\n"
+                           "say(attempt(lambda: os.memfd_create('x')))\n"
+                           "say(attempt(lambda: threading.Thread(target=lambda: None).start()))\n",
+                       limited(5));
+  EXPECT_FALSE(r.error) << describe(r);
+  EXPECT_EQ(r.messages, (std::vector<std::string>{"PermissionError", "RuntimeError"})) << describe(r);
+}
+
+TEST(Hostile, TheCodeCannotLeaveItsParentOrProcessGroup) {
+  auto r = run_bounded(k_imp +
+                           "os = imp('os')\nctypes = imp('ctypes')\n"
+                           "libc = ctypes.CDLL(None, use_errno=True)\n"
+                           "def attempt(f):\n"
+                           "    try:\n"
+                           "        return str(f())\n"
+                           "    except BaseException as e:\n"
+                           "        return type(e).__name__\n"
+                           "say(attempt(os.setsid))\n"
+                           "say(attempt(lambda: os.setpgid(0, 0)))\n"
+                           "say(attempt(lambda: libc.prctl(1, 0, 0, 0, 0)))\n",  // PR_SET_PDEATHSIG, 0
+                       limited(5));
+  EXPECT_FALSE(r.error) << describe(r);
+  EXPECT_EQ(r.messages, (std::vector<std::string>{"PermissionError", "PermissionError", "-1"})) << describe(r);
+}
+
+TEST(Hostile, AnX32SystemCallEndsTheRolloutAtOnceAndIsReported) {
+  auto start = Clock::now();
+  auto r = run_bounded(k_imp +
+                           "ctypes = imp('ctypes')\n"
+                           "libc = ctypes.CDLL(None)\n"
+                           "libc.syscall(0x40000000 | 39)\n"  // getpid, x32 ABI
+                           "say('not reached')\n",
+                       limited(20));
+  double elapsed_sec = std::chrono::duration<double>(Clock::now() - start).count();
+  ASSERT_TRUE(r.error);
+  EXPECT_EQ(r.error->kind, "crash") << describe(r);
+  EXPECT_EQ(r.error->type, "SIGSYS") << describe(r);
+  EXPECT_TRUE(contains(r.error->message, "another ABI")) << r.error->message;
+  EXPECT_TRUE(r.messages.empty());
+  EXPECT_LT(elapsed_sec, 15) << "the rollout idled towards its wall-clock limit";
+  expect_runtime_works();
+}
+
+TEST(Hostile, ALimitCaughtByTheCodesOwnHandlerIsReportedAsTheLimit) {
+  auto r = run_bounded(k_imp +
+                           "signal = imp('signal')\n"
+                           "def mine(signum, frame):\n"
+                           "    raise RuntimeError('my own handler')\n"
+                           "signal.signal(signal.SIGALRM, mine)\n"
+                           "signal.signal(signal.SIGXCPU, mine)\n"
+                           "while True: pass\n",
+                       limited(2));
+  ASSERT_TRUE(r.error);
+  EXPECT_EQ(r.error->kind, "limit") << describe(r);
+  EXPECT_TRUE(r.error->type == "WallTimeLimit" || r.error->type == "CpuTimeLimit") << describe(r);
+  expect_runtime_works();
+}
+
+TEST(Hostile, AHugeReportFailsThatRolloutOnly) {
+  // 120 MB of control characters said, and 200 MB of tiny values: the code's report is bounded
+  // before anything parses it, and the runtime goes on.
+  auto r = run_bounded("say('\\x01' * (120 << 20))\n", limited(20, 1024));
+  ASSERT_TRUE(r.error);
+  EXPECT_EQ(r.error->type, "ResultTooLarge") << describe(r);
+  EXPECT_EQ(r.final_scene.objects.size(), 2u);
+  r = run_bounded("import utils.core_primitives as cp\ncp._messages.extend([''] * 30_000_000)\n", limited(60, 2048));
+  ASSERT_TRUE(r.error);
+  EXPECT_TRUE(r.error->type == "ResultTooLarge" || r.error->kind == "limit") << describe(r);
+  EXPECT_EQ(r.final_scene.objects.size(), 2u);
   expect_runtime_works();
 }
 

@@ -105,6 +105,45 @@ TEST(Runtime, TrajectoryComesBackWhenAsked) {
   EXPECT_NEAR(r.trajectory->frames.back().objects[0].p.x, 0.5, 0.002);
 }
 
+TEST(Runtime, QueriesAnsweredFromTheCachedStateAreTheSimulatorsAnswers) {
+  // The code process answers pose, box, end-effector, grasp and time queries from the state the
+  // simulator sent with its last world-changing call. The same rollout with every query asking
+  // the simulator must see exactly the same numbers and end in exactly the same scene.
+  const std::string code =
+      "objs = get_objects()\n"
+      "def look(tag):\n"
+      "    for o in objs:\n"
+      "        p = get_object_pose(o)\n"
+      "        b = get_bbox(o)\n"
+      "        say(f'{tag} {o.id} {p.position.x!r} {p.position.y!r} {p.position.z!r} {p.rotation.as_quat().tolist()!r} '\n"
+      "            f'{b.minPoint.x!r} {b.maxPoint.z!r} {get_object_size(o)!r} {get_object_color(o)!r}')\n"
+      "    e = get_end_effector_pose()\n"
+      "    say(f'{tag} ee {e.position.x!r} {e.position.z!r} {check_grasp()!r}')\n"
+      "look('start')\n"
+      "put_first_on_second(get_object_pose(objs[0]), get_object_pose(objs[1]))\n"
+      "look('stacked')\n"
+      "move_end_effector_to(Pose(Point3D(0.5, 0.1, 0.2)))\n"
+      "look('moved')\n"
+      "pick(objs[1])\n"
+      "look('picked')\n"
+      "try:\n"
+      "    move_end_effector_to(Pose(Point3D(3.0, 0.0, 0.2)))\n"
+      "except RobotError as e:\n"
+      "    say('unreachable')\n"
+      "release_end_effector()\n"
+      "look('released')\n";
+  RunOptions cached, asked;
+  asked.cache_queries = false;
+  auto a = run_code(code, two_blocks(), cached);
+  auto b = run_code(code, two_blocks(), asked);
+  ASSERT_FALSE(a.error) << describe(a);
+  ASSERT_FALSE(b.error) << describe(b);
+  EXPECT_GT(a.messages.size(), 10u);
+  EXPECT_EQ(a.messages, b.messages);
+  EXPECT_EQ(format::to_json(a.final_scene).dump(), format::to_json(b.final_scene).dump());
+  EXPECT_EQ(a.warnings, b.warnings);
+}
+
 TEST(Runtime, ParsingHelpers) {
   auto& rt = shared_runtime();
   auto split = rt.parse("split",
