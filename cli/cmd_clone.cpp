@@ -47,7 +47,8 @@ void setup_clone(CLI::App& app) {
   cmd->add_flag("--json", o->json, "Print the result as JSON");
   cmd->footer(
       "The remote is recorded as 'origin' and the checked-out branch tracks it. A repository without skl.json "
-      "at HEAD is refused and no directory is left behind. The remote's test results (refs/notes/skl-tests) "
+      "at HEAD, or whose history has an unsafe path (an entry '..' or '.git', a symbolic link, ...; see "
+      "docs/SECURITY.md), is refused and no directory is left behind. The remote's test results (refs/notes/skl-tests) "
       "are copied too. ssh:// uses keys from ssh-agent or ~/.ssh/id_ed25519 "
       "(or id_ecdsa) and checks the host against the plain entries of ~/.ssh/known_hosts.");
 }

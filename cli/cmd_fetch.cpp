@@ -66,7 +66,8 @@ void setup_fetch(CLI::App& app) {
   cmd->footer(
       "Local branches are not changed; 'skl pull' also merges. The remote's test results (refs/notes/skl-tests) "
       "are fetched into refs/notes/remotes/REMOTE/skl-tests, and refs/notes/skl-tests follows when that is a "
-      "fast-forward. The update is one operation in 'skl op log'.");
+      "fast-forward. The update is one operation in 'skl op log'. History with an unsafe path (an entry '..' or "
+      "'.git', a symbolic link, ...; see docs/SECURITY.md) is refused whole: exit code 2, nothing recorded.");
 }
 
 }  // namespace skl::cli

@@ -38,6 +38,8 @@ void setup_fsck(CLI::App& app) {
   auto o = std::make_shared<FsckOptions>();
   auto* cmd = add_command(app, "fsck", "Check objects, records and the index against history", o, run_fsck);
   cmd->add_flag("--json", o->json, "Print the report as JSON");
+  cmd->footer("Also reports every commit whose tree has an unsafe path (an entry '..' or '.git', a symbolic link, "
+              "...; see docs/SECURITY.md). Exit code 1 when problems were found.");
 }
 
 }  // namespace skl::cli

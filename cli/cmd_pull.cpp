@@ -89,7 +89,9 @@ void setup_pull(CLI::App& app) {
   cmd->footer(
       "A fast-forward when possible, else a merge commit. A skill changed on both sides stops the merge as "
       "'skl merge' does: nothing changes until 'skl merge --continue' or 'skl merge --abort'. Exit code 1 on conflicts. "
-      "The remote's test results (refs/notes/skl-tests) come along as 'skl fetch' brings them.");
+      "The remote's test results (refs/notes/skl-tests) come along as 'skl fetch' brings them. History with an "
+      "unsafe path (an entry '..' or '.git', a symbolic link, ...; see docs/SECURITY.md) is refused: exit code 2, "
+      "nothing changed.");
 }
 
 }  // namespace skl::cli

@@ -20,7 +20,9 @@ struct Walker {
   FsckReport& rep;
   std::unordered_set<std::string> seen;
 
-  void tree(const git_oid& id, const std::string& where) {
+  // `depth` stops the recursion where the unsafe-path check (below) reports a tree too deep.
+  void tree(const git_oid& id, const std::string& where, size_t depth = 0) {
+    if (depth > TreeChecker::k_max_depth) return;
     std::string h = git::hex(id);
     if (!seen.insert(h).second) return;
     git_tree* raw = nullptr;
@@ -37,7 +39,7 @@ struct Walker {
       const git_tree_entry* e = git_tree_entry_byindex(t.get(), i);
       std::string path = where + "/" + git_tree_entry_name(e);
       if (git_tree_entry_type(e) == GIT_OBJECT_TREE) {
-        tree(*git_tree_entry_id(e), path);
+        tree(*git_tree_entry_id(e), path, depth + 1);
       } else if (git_tree_entry_type(e) == GIT_OBJECT_BLOB) {
         std::string bh = git::hex(*git_tree_entry_id(e));
         if (!seen.insert(bh).second) continue;
@@ -100,6 +102,36 @@ void check_tip_records(RepoImpl& r, const std::string& ref, const git_oid& tip, 
   }
 }
 
+// Every commit a working tree could be written from (branches, remote-tracking branches,
+// sessions, tags: all refs but the op log and the notes, whose trees are never checked out) is
+// checked for unsafe paths. A path shared by many commits (one bad sub-tree) is reported once, at
+// the first commit found with it; trees are read once each (TreeChecker).
+void check_unsafe_paths(RepoImpl& r, const View& view, FsckReport& rep) {
+  git_revwalk* raw = nullptr;
+  git::check(git_revwalk_new(&raw, r.raw()), "walking history");
+  git::Revwalk walk(raw);
+  for (const auto& [name, oid] : view.refs) {
+    if (name == "refs/skl/ops" || name.rfind("refs/notes/", 0) == 0) continue;
+    auto id = git::parse_oid(oid);
+    git_object* o = nullptr;
+    if (git_object_lookup(&o, r.raw(), &*id, GIT_OBJECT_ANY) < 0) continue;  // reported by the object walk
+    bool is_commit = git_object_type(o) == GIT_OBJECT_COMMIT;
+    git_object_free(o);
+    if (is_commit) git_revwalk_push(walk.get(), &*id);
+  }
+  std::set<std::string> reported;
+  git_oid id;
+  while (git_revwalk_next(&id, walk.get()) == 0) {
+    git_commit* c = nullptr;
+    if (git_commit_lookup(&c, r.raw(), &id) < 0) continue;
+    git_oid tree = *git_commit_tree_id(c);
+    git_commit_free(c);
+    if (r.trees().safe(tree)) continue;
+    for (const auto& p : r.trees().check(tree))
+      if (reported.insert(p.path + "\n" + p.reason).second) rep.problems.push_back(unsafe_path_message(id, p));
+  }
+}
+
 }  // namespace
 
 Result<FsckReport> fsck(Repo& repo) {
@@ -139,6 +171,7 @@ Result<FsckReport> fsck(Repo& repo) {
     w.tree(*git_commit_tree_id(c), git::hex(id).substr(0, 10));
     git_commit_free(c);
   }
+  check_unsafe_paths(r, view, rep);
   for (const auto& [name, oid] : view.refs)
     if (name.rfind("refs/heads/", 0) == 0) check_tip_records(r, name, *git::parse_oid(oid), rep);
 

@@ -314,6 +314,10 @@ Result<MergeResult> merge(Repo& repo, const std::string& rev, const std::string&
       result.outcome = MergeResult::Outcome::up_to_date;
       return ok();
     }
+    // Both trees before anything is written: a merge (or its conflict state) never starts from
+    // a tree that could write outside the working tree.
+    SKL_TRY_STATUS(r.check_checkout(theirs));
+    SKL_TRY_STATUS(r.check_checkout(ours));
     git_oid base;
     int rc = git_merge_base(&base, r.raw(), &ours, &theirs);
     if (rc == GIT_ENOTFOUND)

@@ -141,6 +141,12 @@ Result<UndoResult> undo_or_redo(Repo& repo, bool undoing) {
         return Error::conflict("cannot " + kind + " '" + op.rec.description + "': " + ch.ref + " has moved since",
                                "see 'skl op log'");
     }
+    // Every branch it moves and the commit HEAD ends on are checked before the first ref moves
+    // (Writer::set_ref checks each branch too, but only as it moves it): all or nothing.
+    for (const auto& ch : diff_views(from, to))
+      if (!ch.after.empty() && ch.ref.rfind("refs/heads/", 0) == 0) SKL_TRY_STATUS(r.check_checkout(*git::parse_oid(ch.after)));
+    if (auto it = to.refs.find(to.head); it != to.refs.end()) SKL_TRY_STATUS(r.check_checkout(*git::parse_oid(it->second)));
+    else if (auto id = git::parse_oid(to.head)) SKL_TRY_STATUS(r.check_checkout(*id));
     for (const auto& ch : diff_views(from, to)) {
       std::optional<git_oid> target_oid, expected;
       if (!ch.after.empty()) target_oid = git::parse_oid(ch.after);

@@ -558,6 +558,23 @@ Result<Downloaded> download(git_remote* remote, const std::string& name, const R
   return d;
 }
 
+// The history a fetch would record, checked before any ref moves: no commit reachable from a
+// fetched branch (and not already reachable from a ref here) may hold a tree with an unsafe path
+// (tree_check.h), or nothing is recorded. The test results (notes) are never checked out.
+Status check_fetched_history(RepoImpl& r, const std::string& name, const Downloaded& d) {
+  std::vector<std::pair<std::string, git_oid>> tips;
+  for (const auto& [local, head] : d.mapped)
+    if (local != notes_tracking_ref(name)) tips.emplace_back(head.name, head.id);
+  std::vector<git_oid> hide;
+  for (const auto& [ref, hex] : r.read_view().refs) hide.push_back(*git::parse_oid(hex));
+  auto bad = find_unsafe_commit(r.raw(), r.trees(), tips, hide);
+  if (!bad) return ok();
+  return Error::invalid("refusing to fetch from '" + name + "': " +
+                            unsafe_path_message(bad->commit, bad->first, "on its branch '" + short_branch(bad->ref) + "'"),
+                        "nothing was fetched: skl records no history with such a tree (docs/SECURITY.md); ask whoever "
+                        "pushed it to remove the path");
+}
+
 // Moves refs/notes/skl-tests to the remote's test results `theirs` (already downloaded) when
 // that is a fast-forward or it does not exist here; when the two diverged both are kept and a
 // warning says how to combine them. The move is returned.
@@ -598,7 +615,9 @@ Result<CloneResult> clone(const std::string& url, const std::string& dir_in, con
   git_clone_options opts = GIT_CLONE_OPTIONS_INIT;
   opts.fetch_opts.callbacks = make_callbacks(s);
   opts.fetch_opts.proxy_opts = make_proxy();
-  opts.checkout_opts.checkout_strategy = GIT_CHECKOUT_SAFE;
+  // No checkout by libgit2: the history is checked first, and the files are written by
+  // sync_workdir, which never follows a link (below).
+  opts.checkout_opts.checkout_strategy = GIT_CHECKOUT_NONE;
   git_repository* raw = nullptr;
   int rc = git_clone(&raw, url.c_str(), dir.c_str(), &opts);
   if (rc < 0) {
@@ -619,11 +638,36 @@ Result<CloneResult> clone(const std::string& url, const std::string& dir_in, con
     if (!git::blob_id_at(t.get(), format::k_config_path))
       problem = "'" + url + "' is a git repository but not a skl repository (no skl.json at HEAD)";
   }
-  cloned.reset();
   if (problem) {
+    cloned.reset();
     remove_clone_dir(dir, existed);
     return Error::invalid(*problem, "clone it with plain 'git clone', or start a skill repository with 'skl init'");
   }
+  // Every branch the clone made, with all its history, as a fetch checks it.
+  {
+    std::vector<std::pair<std::string, git_oid>> tips;
+    git_reference_iterator* raw_it = nullptr;
+    git::check(git_reference_iterator_new(&raw_it, cloned.get()), "listing refs");
+    git::ReferenceIterator it(raw_it);
+    git_reference* raw_ref = nullptr;
+    while (git_reference_next(&raw_ref, it.get()) == 0) {
+      git::Reference ref(raw_ref);
+      if (git_reference_type(ref.get()) != GIT_REFERENCE_DIRECT) continue;
+      std::string ref_name = git_reference_name(ref.get());
+      if (ref_name.rfind("refs/remotes/origin/", 0) == 0) ref_name = "refs/heads/" + ref_name.substr(20);
+      tips.emplace_back(ref_name, *git_reference_target(ref.get()));
+    }
+    TreeChecker checker(cloned.get());
+    if (auto bad = find_unsafe_commit(cloned.get(), checker, tips, {})) {
+      std::string what = unsafe_path_message(bad->commit, bad->first, "on its branch '" + short_branch(bad->ref) + "'");
+      cloned.reset();
+      remove_clone_dir(dir, existed);
+      return Error::invalid("refusing to clone '" + url + "': " + what,
+                            "nothing was cloned: skl checks out no tree with such a path (docs/SECURITY.md); ask whoever "
+                            "pushed it to remove the path");
+    }
+  }
+  cloned.reset();
 
   auto repo = Repo::open(dir.string(), ctx);
   if (!repo) {
@@ -661,10 +705,9 @@ Result<CloneResult> clone(const std::string& url, const std::string& dir_in, con
     }
     // The first operation: undo stops here, and later operations compare against this view.
     SKL_TRY_STATUS(r.record_op("clone", "clone " + url, View{}, r.read_view(), ""));
-    // git_clone checked the files out; record that tree as what the working tree holds.
+    // The files, written from nothing (git_clone checked nothing out).
     git::Commit c = git::lookup_commit(r.raw(), *r.head_commit());
-    git_oid tree = *git_commit_tree_id(c.get());
-    r.sync_workdir(tree, tree);
+    r.sync_workdir(std::nullopt, *git_commit_tree_id(c.get()));
   }
   try {
     r.updated_index();
@@ -690,6 +733,7 @@ Result<FetchResult> fetch(Repo& repo, const std::string& remote_in, const Remote
   result.url = d.url;
   result.objects = d.objects;
   SKL_TRY_STATUS(r.write_op("fetch", "fetch " + name, [&](Writer& w) -> Status {
+    SKL_TRY_STATUS(check_fetched_history(r, name, d));
     for (const auto& [local, head] : d.mapped) {
       auto current = r.ref_target(local);
       if (current && git_oid_equal(&*current, &head.id)) continue;

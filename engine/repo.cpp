@@ -254,6 +254,23 @@ git::Signature RepoImpl::signature() const {
   return git::Signature(raw);
 }
 
+TreeChecker& RepoImpl::trees() {
+  if (!tree_checker) tree_checker = std::make_unique<TreeChecker>(raw());
+  return *tree_checker;
+}
+
+Status RepoImpl::check_checkout(const git_oid& commit) {
+  git_commit* raw_commit = nullptr;
+  if (git_commit_lookup(&raw_commit, raw(), &commit) < 0)
+    return Error::invalid("commit " + git::hex(commit).substr(0, 7) + " cannot be read: " + git::last_error_message());
+  git::Commit c(raw_commit);
+  auto bad = trees().check(*git_commit_tree_id(c.get()), 1);
+  if (bad.empty()) return ok();
+  return Error::invalid(unsafe_path_message(commit, bad.front()),
+                        "nothing was changed: skl never checks out such a tree; 'skl fsck' lists every unsafe path "
+                        "(see docs/SECURITY.md)");
+}
+
 Index& RepoImpl::updated_index() {
   if (!index) index = std::make_unique<Index>(*this);
   index->update();
@@ -319,6 +336,14 @@ Result<git_oid> Writer::commit(const std::vector<FileEdit>& edits, const format:
 
 Result<git_oid> Writer::commit_tree(const git_oid& tree_id, const format::CommitMessage& message,
                                     const std::vector<git_oid>& extra_parents) {
+  // Checked here as well as in set_ref, so the error names the commit the path came from (the
+  // branch tip, moved there by plain git) rather than a new commit nobody will see.
+  if (!m_r.trees().safe(tree_id) && m_branch_ref.rfind("refs/heads/", 0) == 0) {
+    if (m_tip) SKL_TRY_STATUS(m_r.check_checkout(*m_tip));
+    auto bad = m_r.trees().check(tree_id, 1);
+    return Error::invalid("the new commit would have an unsafe path '" + bad.front().path + "': " + bad.front().reason,
+                          "nothing was changed; see docs/SECURITY.md");
+  }
   git::Tree tree = git::lookup_tree(m_r.raw(), tree_id);
   std::vector<git::Commit> parents;
   if (m_tip) parents.push_back(tip_commit());
@@ -338,6 +363,9 @@ Result<git_oid> Writer::commit_tree(const git_oid& tree_id, const format::Commit
 
 Status Writer::set_ref(const std::string& name, const std::optional<git_oid>& target,
                        const std::optional<git_oid>& expected, const std::string& log_message) {
+  // A branch is what a working tree is written from (now, or after a switch): it never points at
+  // a tree that could write outside it. Checked before the ref moves, so a refusal changes nothing.
+  if (target && name.rfind("refs/heads/", 0) == 0) SKL_TRY_STATUS(m_r.check_checkout(*target));
   for (int attempt = 0;; ++attempt) {
     int rc = 0;
     if (!target) {
@@ -374,6 +402,7 @@ Status Writer::set_ref(const std::string& name, const std::optional<git_oid>& ta
 }
 
 Status Writer::set_head(const std::string& branch_ref) {
+  if (auto tip = m_r.ref_target(branch_ref)) SKL_TRY_STATUS(m_r.check_checkout(*tip));
   for (int attempt = 0;; ++attempt) {
     int rc = git_repository_set_head(m_r.raw(), branch_ref.c_str());
     if (rc == 0) return ok();

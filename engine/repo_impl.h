@@ -12,6 +12,7 @@
 
 #include "engine/git.h"
 #include "engine/repo.h"
+#include "engine/tree_check.h"
 #include "repo_format/message.h"
 #include "repo_format/records.h"
 
@@ -56,6 +57,7 @@ struct RepoImpl {
   OpContext ctx;
   std::vector<Warning> warnings;
   std::unique_ptr<Index> index;  // opened lazily by index()
+  std::unique_ptr<TreeChecker> tree_checker;  // made by trees(); remembers the trees it checked
 
   ~RepoImpl();
 
@@ -89,7 +91,15 @@ struct RepoImpl {
   // Records a "reconcile" operation when the refs differ from what the last operation left.
   Status reconcile_op_log(const View& current);
 
-  // Brings the working tree from whatever it holds to `target` tree (see workdir.cpp).
+  // The tree checker of this repository (engine/tree_check.h), kept for the life of the handle.
+  TreeChecker& trees();
+  // An invalid error naming the first unsafe path of `commit`'s tree (tree_check.h): checked
+  // before a branch or HEAD is pointed at a commit, so the working tree never follows one.
+  Status check_checkout(const git_oid& commit);
+
+  // Brings the working tree from whatever it holds to `target` tree (see workdir.cpp). A target
+  // tree with an unsafe path is not written at all (a warning says so), and nothing is written
+  // through a symbolic link that is in the working tree.
   void sync_workdir(const std::optional<git_oid>& old_head_tree, const git_oid& target_tree);
   // Tree the working tree was last synchronised to, if recorded.
   std::optional<git_oid> recorded_workdir_tree() const;
