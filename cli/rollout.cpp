@@ -4,6 +4,7 @@
 #include <fstream>
 
 #include "cli/common.h"
+#include "engine/workdir.h"
 #include "repo_format/json_io.h"
 #include "sim/scene_spec.h"
 
@@ -21,13 +22,19 @@ bool looks_like_path(const std::string& arg) {
 
 Result<format::Scene> load_scene(const std::string& arg, engine::Repo* repo, std::uint64_t seed) {
   std::error_code ec;
-  std::string path;
-  if (arg == "-" || fs::is_regular_file(arg, ec)) path = arg;
-  else if (repo && fs::is_regular_file(repo->workdir() + "scenes/" + arg + ".json", ec)) path = repo->workdir() + "scenes/" + arg + ".json";
-  if (!path.empty()) {
-    SKL_TRY(std::string text, read_input_file(path));
-    SKL_TRY(format::Json j, format::parse_json(text, path == "-" ? "<stdin>" : path));
-    return format::scene_from_json(j, path == "-" ? "<stdin>" : path);
+  if (arg == "-" || fs::is_regular_file(arg, ec)) {
+    SKL_TRY(std::string text, read_input_file(arg));
+    SKL_TRY(format::Json j, format::parse_json(text, arg == "-" ? "<stdin>" : arg));
+    return format::scene_from_json(j, arg == "-" ? "<stdin>" : arg);
+  }
+  // A saved scene, read without following a link the working tree may hold (engine/workdir.h).
+  if (repo) {
+    std::string saved = "scenes/" + arg + ".json";
+    SKL_TRY(std::optional<std::string> text, engine::read_working_file(*repo, saved));
+    if (text) {
+      SKL_TRY(format::Json j, format::parse_json(*text, repo->workdir() + saved));
+      return format::scene_from_json(j, repo->workdir() + saved);
+    }
   }
   if (looks_like_path(arg)) return Error::not_found("no scene file '" + arg + "'", "give a scene file, a saved scene's name, or a spec such as \"3 red blocks\"");
   auto spec = sim::scene_from_spec(arg, seed);
