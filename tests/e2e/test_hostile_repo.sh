@@ -37,7 +37,8 @@ hostile() {
   echo "$commit"
 }
 
-# Alice's library, published on server.git; Bob clones it and sets his LLM settings.
+# Alice's library, published on server.git; Bob clones it. His LLM settings are his user's
+# (~/.config), so .git/skl/config.json does not exist: a planted one would redirect them.
 new_repo alice
 write_skill ../h.py move_block "    ..."
 expect_ok skl propose move_block --header ../h.py -m "needed for stacking"
@@ -47,10 +48,7 @@ expect_ok skl remote add origin ../server.git
 expect_ok skl push -u
 cd "$SANDBOX"
 expect_ok skl clone server.git bob
-cd bob
-expect_ok skl config llm.base_url http://127.0.0.1:9/v1
-[ -f .git/skl/config.json ] || fail "skl config wrote no .git/skl/config.json"
-cp .git/skl/config.json "$SANDBOX/config.before"
+[ ! -e bob/.git/skl/config.json ] || fail "a fresh clone has a .git/skl/config.json"
 cd "$SANDBOX/alice"
 
 blob() { printf '%s' "$1" | git hash-object -w --stdin; }
@@ -103,11 +101,11 @@ path[big_wide]="data/~../.."; reason[big_wide]="'..' leads out of the directory"
 
 cases="dotdot skills_dotdot dotgit dotGIT dotgitdot scenes_link skill_link bad_utf8 submodule big_wide"
 
-# Nothing outside the clone, nothing in .git/skl/ but what skl wrote.
+# Nothing outside the clone, no .git/skl/config.json, no .git entry in the working tree.
 nothing_planted() {
   [ ! -e "$SANDBOX/escaped" ] || fail "$1: a file was written outside the working tree: $(find "$SANDBOX/escaped")"
   [ ! -e "$SANDBOX/outside" ] || fail "$1: something was written through a link"
-  cmp -s "$SANDBOX/bob/.git/skl/config.json" "$SANDBOX/config.before" || fail "$1: .git/skl/config.json changed"
+  [ ! -e "$SANDBOX/bob/.git/skl/config.json" ] || fail "$1: .git/skl/config.json was planted: $(cat "$SANDBOX/bob/.git/skl/config.json")"
   [ -z "$(find "$SANDBOX/bob" -path "$SANDBOX/bob/.git" -prune -o \( -iname .git -o -iname .git. \) -print)" ] || fail "$1: a .git entry was written"
 }
 # The working tree as a list of files with their hashes (.git/ and .skl/ left out).
