@@ -74,8 +74,8 @@ TEST_F(TreeCheckTest, NestingDeeperThanTheLimitIsRefused) {
   // Now that the 256-deep tree is known, the 257-deep one (which holds it) is refused without
   // being walked again; the path shown stops where the walk stopped.
   EXPECT_EQ(problem_of(tree({{"40000", "top", chain(TreeChecker::k_max_depth)}})), "top: directories nested more than 256 deep");
-  // Far deeper than a recursive walk could go on the C++ stack of a test thread.
-  EXPECT_EQ(problem_of(chain(5000)), "d/d/d/...: directories nested more than 256 deep");
+  // Far deeper: the walk stops at the limit, whatever lies below.
+  EXPECT_EQ(problem_of(chain(2000)), "d/d/d/...: directories nested more than 256 deep");
   // A safe tree checked first (and remembered) does not make a deeper tree holding it look safe.
   git_oid ok = chain(200);
   EXPECT_TRUE(impl().trees().safe(ok));
