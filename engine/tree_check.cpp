@@ -140,13 +140,17 @@ std::optional<UnsafeCommit> find_unsafe_commit(git_repository* repo, TreeChecker
     if (git_object_lookup(&obj, repo, &tip, GIT_OBJECT_ANY) < 0) {
       return UnsafeCommit{tip, ref, {"", "it is missing"}};
     }
-    bool is_commit = git_object_type(obj) == GIT_OBJECT_COMMIT;
-    git_object_free(obj);
-    if (!is_commit) continue;
+    // An annotated tag is followed to its commit (a merge would peel it the same way); a tree or
+    // blob cannot be checked out or merged, so it is no history.
+    git::Object o(obj);
+    git_object* peeled = nullptr;
+    if (git_object_peel(&peeled, o.get(), GIT_OBJECT_COMMIT) < 0) continue;
+    git_oid start = *git_object_id(peeled);
+    git_object_free(peeled);
     git_revwalk* raw = nullptr;
     git::check(git_revwalk_new(&raw, repo), "walking history");
     git::Revwalk walk(raw);
-    git::check(git_revwalk_push(walk.get(), &tip), "walking history");
+    git::check(git_revwalk_push(walk.get(), &start), "walking history");
     for (const auto& h : done) git_revwalk_hide(walk.get(), &h);  // a hidden id that is not a commit is skipped
     git_oid id;
     while (true) {

@@ -69,8 +69,9 @@ struct UnsafeCommit {
   std::string ref;
   UnsafePath first;
 };
-// The first commit reachable from one of `tips` (ref name → commit) but from none of `hide` whose
-// tree has an unsafe path; nullopt when there is none. Tips that are not commits are skipped.
+// The first commit reachable from one of `tips` (ref name → object) but from none of `hide` whose
+// tree has an unsafe path; nullopt when there is none. A tag tip is followed to its commit; a tip
+// that leads to no commit is skipped.
 std::optional<UnsafeCommit> find_unsafe_commit(git_repository* repo, TreeChecker& checker,
                                                const std::vector<std::pair<std::string, git_oid>>& tips,
                                                const std::vector<git_oid>& hide);

@@ -118,6 +118,15 @@ TEST_F(TreeCheckTest, FindUnsafeCommitSkipsHiddenHistory) {
   EXPECT_EQ(found->ref, "refs/heads/evil");
   EXPECT_EQ(found->first.path, "..");
   EXPECT_FALSE(find_unsafe_commit(impl().raw(), checker, {{"refs/heads/evil", top}}, {top}));
+  // A branch may point at an annotated tag: its commit's history is walked.
+  git_object* target = nullptr;
+  ASSERT_EQ(git_object_lookup(&target, impl().raw(), &top, GIT_OBJECT_COMMIT), 0);
+  git::Object target_obj(target);
+  git_oid tag;
+  ASSERT_EQ(git_tag_annotation_create(&tag, impl().raw(), "v1", target_obj.get(), sig.get(), "a tag\n"), 0);
+  auto via_tag = find_unsafe_commit(impl().raw(), checker, {{"refs/heads/tagged", tag}}, {*git::parse_oid(good)});
+  ASSERT_TRUE(via_tag);
+  EXPECT_EQ(git::hex(via_tag->commit), bad);
   EXPECT_FALSE(find_unsafe_commit(impl().raw(), checker, {{"refs/heads/main", *git::parse_oid(good)}}, {}));
   EXPECT_EQ(unsafe_path_message(found->commit, found->first, "on its branch 'evil'"),
             "commit " + bad.substr(0, 7) + " on its branch 'evil' has an unsafe path '..': '..' leads out of the directory");
