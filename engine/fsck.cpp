@@ -115,9 +115,11 @@ void check_unsafe_paths(RepoImpl& r, const View& view, FsckReport& rep) {
     auto id = git::parse_oid(oid);
     git_object* o = nullptr;
     if (git_object_lookup(&o, r.raw(), &*id, GIT_OBJECT_ANY) < 0) continue;  // reported by the object walk
-    bool is_commit = git_object_type(o) == GIT_OBJECT_COMMIT;
-    git_object_free(o);
-    if (is_commit) git_revwalk_push(walk.get(), &*id);
+    git::Object obj(o);
+    git_object* peeled = nullptr;  // an annotated tag counts as its commit
+    if (git_object_peel(&peeled, obj.get(), GIT_OBJECT_COMMIT) < 0) continue;
+    git_revwalk_push(walk.get(), git_object_id(peeled));
+    git_object_free(peeled);
   }
   std::set<std::string> reported;
   git_oid id;
