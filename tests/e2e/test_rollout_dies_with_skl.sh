@@ -36,7 +36,7 @@ alive() { local n=0; for p in $1; do [ -e "/proc/$p" ] && [ "$(awk '{print $3}' 
 # processes are this test's.
 export XDG_RUNTIME_DIR="$SANDBOX/xdg"
 mkdir -m 700 "$XDG_RUNTIME_DIR"
-daemon_pid() { pgrep -f "skl-runtime --serve $XDG_RUNTIME_DIR" | head -1; }
+daemon_pid() { pgrep -f "skl-runtime --serve $XDG_RUNTIME_DIR" | head -1 || true; }
 on_exit 'd=$(daemon_pid); [ -n "$d" ] && kill "$d"'
 
 for mode in 0 1; do
