@@ -16,8 +16,18 @@ using Json = nlohmann::json;  // std::map-backed object: keys come out sorted
 // stable.
 std::string canonical(const Json& j);
 
-// Parses text; a syntax error names `source`, the line and the column.
+// Parses text; a syntax error names `source`, the line and the column; a number too large for a
+// double ("1e999") names the JSON path too. Never throws.
 Result<Json> parse_json(std::string_view text, std::string_view source);
+
+// JSON strings are Unicode: text that is not UTF-8 cannot go into a record, and canonical()
+// refuses it. The length of the UTF-8 sequence at s[i], or 0 when the bytes there are not UTF-8
+// (overlong forms, surrogates and code points above U+10FFFF included).
+size_t utf8_length(std::string_view s, size_t i);
+// The offset of the first byte of `s` that is not UTF-8, or npos.
+size_t invalid_utf8_at(std::string_view s);
+// "<what> is not valid UTF-8: byte 0xff at line 3, column 12" when it is not, else empty.
+std::string utf8_problem(std::string_view s, std::string_view what);
 
 // A bad field while reading a record. Thrown only inside the readers of this folder and turned
 // into an Error at their boundary, so the message always carries the JSON path ("$.objects[2].size").

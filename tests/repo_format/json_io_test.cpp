@@ -103,6 +103,33 @@ TEST(ParseJson, EmptyText) {
   EXPECT_EQ(j.error().message.rfind("empty.json: invalid JSON at line 1, column 1: ", 0), 0u) << j.error().message;
 }
 
+// nlohmann throws out_of_range (not parse_error) for a number beyond a double; it must come back
+// as an error naming the file, the JSON path and the place, like any other bad text.
+TEST(ParseJson, NumberOutOfRangeNamesPathLineAndColumn) {
+  auto j = parse_json("{\"objects\": [{\"id\": \"a\"}, {\"position\": [0.5, 0,\n 1e999]}]}\n", "scenes/s.json");
+  ASSERT_FALSE(j);
+  EXPECT_EQ(j.error().kind, ErrorKind::invalid);
+  EXPECT_EQ(j.error().message, "scenes/s.json: $.objects[1].position[2]: the number '1e999' at line 2, column 2 is out of range");
+  EXPECT_FALSE(j.error().hint.empty());
+  auto top = parse_json("-1e400", "t.json");
+  ASSERT_FALSE(top);
+  EXPECT_EQ(top.error().message, "t.json: $: the number '-1e400' at line 1, column 1 is out of range");
+  auto key = parse_json("{\"a\": {\"b\": 2e308}}", "k.json");
+  ASSERT_FALSE(key);
+  EXPECT_EQ(key.error().message, "k.json: $.a.b: the number '2e308' at line 1, column 14 is out of range");
+}
+
+TEST(Utf8, NamesTheFirstBadByteByLineAndColumn) {
+  EXPECT_EQ(invalid_utf8_at("caf\xc3\xa9 \xf0\x9f\xa4\x96"), std::string_view::npos);
+  EXPECT_EQ(utf8_problem("ok\n", "'skills/a.py'"), "");
+  EXPECT_EQ(utf8_problem("def f():\n    return '\xff'\n", "'skills/f.py'"),
+            "'skills/f.py' is not valid UTF-8: byte 0xff at line 2, column 13");
+  EXPECT_EQ(invalid_utf8_at("\xe2\x82"), 0u);          // truncated
+  EXPECT_EQ(invalid_utf8_at("a\xc0\xaf"), 1u);         // overlong
+  EXPECT_EQ(invalid_utf8_at("ab\xed\xa0\x80"), 2u);    // surrogate
+  EXPECT_EQ(utf8_length("\xf0\x9f\xa4\x96", 0), 4u);
+}
+
 TEST(Fields, AccessorsNameTheJsonPath) {
   Json j = {{"s", 1}, {"n", "x"}, {"i", 1.5}, {"b", "no"}, {"o", 3}, {"a", {}}};
   Fields f(j, "$.thing");
