@@ -54,11 +54,11 @@ Result<LlmSession> start_session() {
   return LlmSession{std::move(client), std::move(rt), std::move(p)};
 }
 
-// A failed call: the service is the problem (unreachable, a refused key, an unknown model, an
-// answer that is not the protocol), so exit 3; nothing was committed.
+// A failed call, with what it means for the command: nothing was committed. The kind stays the
+// engine's (engine/llm.h: the service's failures are ErrorKind::environment, exit 3, as in every
+// other command that calls the LLM).
 Error call_error(const Error& e) {
   Error out = e;
-  out.kind = ErrorKind::environment;
   out.message = "the LLM call failed: " + e.message + "; nothing was committed";
   if (out.hint.empty()) out.hint = "check the LLM settings with 'skl doctor'";
   return out;
@@ -73,7 +73,7 @@ Result<std::string> chat(LlmSession& s, engine::LlmStep& step, const std::vector
   auto r = s.client.chat(req);
   std::signal(SIGINT, previous);
   if (!r) return r.error();
-  if (r->choices.empty()) return Error::failed("the model returned no answer");
+  if (r->choices.empty()) return Error::environment("the model returned no answer");
   step.exchanges.push_back({messages, r->choices.front(), r->call});
   return r->choices.front();
 }

@@ -524,8 +524,8 @@ struct LlmClient::Impl {
           return retry("the HTTP/2 connection to " + base + " failed: " + a.curl_error);
         case CURLE_WRITE_ERROR:
           if (a.too_large)
-            return fail(Error::failed(base + " sent an answer larger than " +
-                                      std::to_string(k_max_answer_bytes >> 20) + " MB"));
+            return fail(Error::environment(base + " sent an answer larger than " +
+                                           std::to_string(k_max_answer_bytes >> 20) + " MB"));
           break;
         case CURLE_PEER_FAILED_VERIFICATION:
           return fail(Error::environment("the TLS certificate of " + base + " was not accepted: " + a.curl_error));
@@ -551,39 +551,39 @@ struct LlmClient::Impl {
     switch (a.status) {
       case 401:
         if (config.api_key.empty())
-          return fail(Error::failed(base + " requires an API key (401)",
-                                    "set SKL_LLM_API_KEY or OPENAI_API_KEY, or the key in 'skl config'"));
-        return fail(Error::failed("the API key was refused by " + base + " (401)" + said,
-                                  "check SKL_LLM_API_KEY or OPENAI_API_KEY, or the key in 'skl config'"));
+          return fail(Error::environment(base + " requires an API key (401)",
+                                         "set SKL_LLM_API_KEY or OPENAI_API_KEY, or the key in 'skl config'"));
+        return fail(Error::environment("the API key was refused by " + base + " (401)" + said,
+                                       "check SKL_LLM_API_KEY or OPENAI_API_KEY, or the key in 'skl config'"));
       case 403:
-        return fail(Error::failed("access denied by " + base + " (403)" + said,
-                                  "the key may lack access to this model or endpoint"));
+        return fail(Error::environment("access denied by " + base + " (403)" + said,
+                                       "the key may lack access to this model or endpoint"));
       case 404: {
         bool about_model = server_error_code(a.body) == "model_not_found" || lower(msg).find("model") != std::string::npos;
         if (about_model)
-          return fail(Error::failed("model '" + model + "' not found at " + base + " (404)",
-                                    endpoint == k_embeddings ? "check the embedding model (SKL_EMBED_MODEL); " + base +
-                                                                   "/models lists what the server offers"
-                                                             : "check the chat model (SKL_LLM_MODEL); " + base +
-                                                                   "/models lists what the server offers"));
-        return fail(Error::failed(base + " has no endpoint /" + endpoint + " (404)",
-                                  "an OpenAI-compatible base URL usually ends in /v1, e.g. http://localhost:11434/v1"));
+          return fail(Error::environment("model '" + model + "' not found at " + base + " (404)",
+                                         endpoint == k_embeddings ? "check the embedding model (SKL_EMBED_MODEL); " + base +
+                                                                        "/models lists what the server offers"
+                                                                  : "check the chat model (SKL_LLM_MODEL); " + base +
+                                                                        "/models lists what the server offers"));
+        return fail(Error::environment(base + " has no endpoint /" + endpoint + " (404)",
+                                       "an OpenAI-compatible base URL usually ends in /v1, e.g. http://localhost:11434/v1"));
       }
       case 400:
-        return fail(Error::failed(base + " rejected the request (400)" + (msg.empty() ? " Bad Request" : said)));
+        return fail(Error::environment(base + " rejected the request (400)" + (msg.empty() ? " Bad Request" : said)));
       default: break;
     }
     if (a.status < 200 || a.status >= 300)
-      return fail(Error::failed(base + " answered " + status_text(a) + said));
+      return fail(Error::environment(base + " answered " + status_text(a) + said));
 
     const std::string malformed = base + " sent a malformed answer: ";
     if (!a.content_type.empty() && a.content_type.find("json") == std::string::npos)
-      return fail(Error::failed(malformed + "wrong content type '" + a.content_type + "'",
-                                "is the base URL that of the API (often ending in /v1), not of a web page?"));
+      return fail(Error::environment(malformed + "wrong content type '" + a.content_type + "'",
+                                     "is the base URL that of the API (often ending in /v1), not of a web page?"));
     Json j = Json::parse(a.body, nullptr, false);
     if (j.is_discarded())
-      return fail(Error::failed(malformed + "not JSON (it begins '" + snippet(a.body, 40) + "')"));
-    if (!j.is_object()) return fail(Error::failed(malformed + "not a JSON object"));
+      return fail(Error::environment(malformed + "not JSON (it begins '" + snippet(a.body, 40) + "')"));
+    if (!j.is_object()) return fail(Error::environment(malformed + "not a JSON object"));
     v.what = Verdict::success;
     v.answer = std::move(j);
     return v;
@@ -649,9 +649,9 @@ struct LlmClient::Impl {
       double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
       return Exchange{e.response, ms, 1, config.cassette + ":" + std::to_string(e.line)};
     }
-    return Error::failed(mismatch_message(endpoint, body),
-                         "the prompt, model or settings changed since the cassette was recorded; re-record it by "
-                         "running the session again with the 'record' provider against a real service");
+    return Error::environment(mismatch_message(endpoint, body),
+                              "the prompt, model or settings changed since the cassette was recorded; re-record it by "
+                              "running the session again with the 'record' provider against a real service");
   }
 
   std::string mismatch_message(const std::string& endpoint, const Json& body) const {
@@ -788,18 +788,18 @@ Result<std::vector<std::string>> parse_choices(const Json& r, const std::string&
   auto it = r.find("choices");
   if (it == r.end() || !it->is_array() || it->empty()) {
     std::string err = r.contains("error") ? server_message(r.dump()) : "";
-    if (!err.empty()) return Error::failed(source + " answered with an error: " + err);
-    return Error::failed(malformed + "no choices");
+    if (!err.empty()) return Error::environment(source + " answered with an error: " + err);
+    return Error::environment(malformed + "no choices");
   }
   std::vector<std::pair<long long, std::string>> texts;
   for (size_t i = 0; i < it->size(); ++i) {
     const Json& c = (*it)[i];
     const std::string at = "choice " + std::to_string(i);
     if (!c.is_object() || !c.contains("message") || !c.at("message").is_object())
-      return Error::failed(malformed + at + " has no message");
+      return Error::environment(malformed + at + " has no message");
     const Json& m = c.at("message");
     if (!m.contains("content") || !m.at("content").is_string())
-      return Error::failed(malformed + at + " has no text content");
+      return Error::environment(malformed + at + " has no text content");
     long long index = c.contains("index") && c.at("index").is_number_integer() ? c.at("index").get<long long>()
                                                                              : static_cast<long long>(i);
     texts.emplace_back(index, m.at("content").get<std::string>());
@@ -815,36 +815,36 @@ Result<std::vector<std::vector<float>>> parse_embeddings(const Json& r, size_t e
   auto it = r.find("data");
   if (it == r.end() || !it->is_array()) {
     std::string err = r.contains("error") ? server_message(r.dump()) : "";
-    if (!err.empty()) return Error::failed(source + " answered with an error: " + err);
-    return Error::failed(malformed + "no embeddings");
+    if (!err.empty()) return Error::environment(source + " answered with an error: " + err);
+    return Error::environment(malformed + "no embeddings");
   }
   if (it->size() != expected)
-    return Error::failed(malformed + std::to_string(it->size()) + " embeddings for " + std::to_string(expected) +
-                         " inputs");
+    return Error::environment(malformed + std::to_string(it->size()) + " embeddings for " + std::to_string(expected) +
+                              " inputs");
   std::vector<std::vector<float>> out(expected);
   std::vector<bool> seen(expected, false);
   for (size_t i = 0; i < it->size(); ++i) {
     const Json& d = (*it)[i];
     const std::string at = "embedding " + std::to_string(i);
     if (!d.is_object() || !d.contains("embedding") || !d.at("embedding").is_array())
-      return Error::failed(malformed + at + " has no vector");
+      return Error::environment(malformed + at + " has no vector");
     size_t index = i;
     if (d.contains("index")) {
       if (!d.at("index").is_number_unsigned() || d.at("index").get<size_t>() >= expected)
-        return Error::failed(malformed + at + " has a bad index");
+        return Error::environment(malformed + at + " has a bad index");
       index = d.at("index").get<size_t>();
     }
-    if (seen[index]) return Error::failed(malformed + "two embeddings for input " + std::to_string(index));
+    if (seen[index]) return Error::environment(malformed + "two embeddings for input " + std::to_string(index));
     seen[index] = true;
     const Json& v = d.at("embedding");
     out[index].reserve(v.size());
     for (const Json& x : v) {
-      if (!x.is_number()) return Error::failed(malformed + at + " holds a " + format::type_name(x));
+      if (!x.is_number()) return Error::environment(malformed + at + " holds a " + format::type_name(x));
       out[index].push_back(x.get<float>());
     }
-    if (out[index].empty()) return Error::failed(malformed + at + " is empty");
+    if (out[index].empty()) return Error::environment(malformed + at + " is empty");
     if (out[index].size() != out[0].size() && !out[0].empty())
-      return Error::failed(malformed + "embeddings of different dimensions");
+      return Error::environment(malformed + "embeddings of different dimensions");
   }
   return out;
 }
@@ -854,7 +854,7 @@ Result<std::vector<std::vector<float>>> parse_embeddings(const Json& r, size_t e
 Result<ChatResponse> LlmClient::chat(const ChatRequest& request) {
   Impl& impl = *m_impl;
   if (impl.config.model.empty())
-    return Error::invalid("no chat model is configured", "set SKL_LLM_MODEL or the model in 'skl config'");
+    return Error::environment("no chat model is configured", "set SKL_LLM_MODEL or the model in 'skl config'");
   if (request.messages.empty()) return Error::invalid("a chat request needs at least one message");
   if (request.n < 1) return Error::invalid("a chat request must ask for at least one candidate");
   Json body = Json::object();
@@ -878,7 +878,7 @@ Result<ChatResponse> LlmClient::chat(const ChatRequest& request) {
 Result<EmbeddingResponse> LlmClient::embed(const std::vector<std::string>& inputs) {
   Impl& impl = *m_impl;
   if (impl.config.embed_model.empty())
-    return Error::invalid("no embedding model is configured", "set SKL_EMBED_MODEL or the model in 'skl config'");
+    return Error::environment("no embedding model is configured", "set SKL_EMBED_MODEL or the model in 'skl config'");
   if (inputs.empty()) {
     EmbeddingResponse r;
     r.call.provider = impl.config.provider;

@@ -88,13 +88,18 @@ class LlmClient {
   LlmClient& operator=(LlmClient&&) noexcept;
   ~LlmClient();
 
-  // Errors are ErrorKind::environment (cannot reach the service, timeouts after retries, 5xx
-  // after retries) or ErrorKind::failed (401 "the API key was refused by <base>", 403, 404 model
-  // "model 'x' not found at <base>", 400 with the server's message, a malformed answer, a request
-  // not in the cassette naming the closest recorded one), each message distinct and plain.
+  // Every failure of the service is ErrorKind::environment (exit 3 in every command, skl(1) EXIT
+  // STATUS): it cannot be reached, timeouts and 5xx after retries, 401 "the API key was refused by
+  // <base>", 403, 404 model "model 'x' not found at <base>", 400 with the server's message, a
+  // malformed answer (not JSON, wrong content type, no choices), a request not in the cassette
+  // naming the closest recorded one, no model configured; each message distinct and plain.
+  // ErrorKind::invalid only for what skl must not send (text that is not UTF-8, a base URL curl
+  // cannot use);
+  // ErrorKind::failed only for Ctrl-C ("interrupted"). Whether the answer's *content* is usable
+  // (code, a header, a scene) is the caller's judgement, ErrorKind::failed there.
   // A server that ignores `n` may return fewer choices than asked for.
   Result<ChatResponse> chat(const ChatRequest& request);
-  // Uses embed_model (ErrorKind::invalid when empty); no inputs: no call, no vectors.
+  // Uses embed_model (ErrorKind::environment when empty); no inputs: no call, no vectors.
   Result<EmbeddingResponse> embed(const std::vector<std::string>& inputs);
 
   const LlmConfig& config() const;

@@ -185,7 +185,7 @@ auto reask_once(TeachContext& ctx, const prompts::RenderedPrompt& p, const std::
     if (ctx.progress) ctx.progress(what + " was malformed; asking once more…");
     SKL_TRY(ChatResponse r2, ctx.llm->chat(again));
     transcript["calls"].push_back(call_json(r2.call));
-    if (r2.choices.empty()) return Error::failed("the LLM sent no answer");
+    if (r2.choices.empty()) return Error::environment("the LLM sent no answer");
     transcript["answers"].push_back(r2.choices[0]);
     return r2.choices[0];
   };
@@ -644,7 +644,7 @@ Result<SceneSetup> setup_scene(TeachContext& ctx, const std::string& description
   rq.messages = to_chat(p);
   SKL_TRY(ChatResponse resp, ctx.llm->chat(rq));
   out.transcript["calls"].push_back(call_json(resp.call));
-  if (resp.choices.empty()) return Error::failed("the LLM sent no answer");
+  if (resp.choices.empty()) return Error::environment("the LLM sent no answer");
   const std::string answer = resp.choices[0];
   out.transcript["answers"].push_back(answer);
   SKL_TRY(prompts::ParsedScene ps,

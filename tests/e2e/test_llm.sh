@@ -249,13 +249,14 @@ search() { # search RC [ENV=VALUE...]
   expect_rc "$want" env "$@" "$SKL" search "stack two blocks"
   same_repo
 }
+# Every failure of the service is exit 3, as in propose, teach, run and doctor (skl(1) EXIT STATUS).
 serve search-key '{"api_key": "sk-right-0000", "default": {"dim": 8}}'
-search 1 SKL_LLM_API_KEY=sk-wrong-123456
+search 3 SKL_LLM_API_KEY=sk-wrong-123456
 contains "$ERR" "error: the API key was refused by $SKL_LLM_BASE_URL (401): Incorrect API key provided."
 contains "$ERR" "or search with BM25: 'skl search --bm25'"
 equals "$(attempts)" "1" "search: attempts on 401"
 serve search-invalid-json '{"default": {"fault": "invalid_json"}}'
-search 1
+search 3
 contains "$ERR" "error: $SKL_LLM_BASE_URL sent a malformed answer: not JSON"
 equals "$(attempts)" "1" "search: attempts on invalid JSON"
 serve search-down '{"default": {"fault": "status", "code": 503}}'

@@ -260,7 +260,7 @@ TEST_F(LlmTest, EmbeddingsNeedAModelAndNoInputsMeansNoCall) {
   c.embed_model.clear();
   auto r = make(c).embed({"x"});
   ASSERT_FALSE(r.ok());
-  EXPECT_EQ(r.error().kind, ErrorKind::invalid);
+  EXPECT_EQ(r.error().kind, ErrorKind::environment);
   EXPECT_EQ(r.error().message, "no embedding model is configured");
   auto empty = make(config()).embed({});
   ASSERT_TRUE(empty.ok());
@@ -298,6 +298,7 @@ TEST_F(LlmTest, BadConfigurationIsRejected) {
   c.model.clear();
   auto chat = make(c).chat(ask("hi"));
   ASSERT_FALSE(chat.ok());
+  EXPECT_EQ(chat.error().kind, ErrorKind::environment);
   EXPECT_EQ(chat.error().message, "no chat model is configured");
 }
 
@@ -455,7 +456,8 @@ TEST_F(LlmTest, ConnectionRefusedAfterMaxAttempts) {
   EXPECT_LT(seconds_since(start), 3.0);
 }
 
-// Answers that arrive but are not an answer: not retried, ErrorKind::failed.
+// Answers that arrive but are not an answer: not retried, ErrorKind::environment (the service is
+// the problem, exit 3, as for every other failure of the call).
 TEST_F(LlmTest, MalformedAnswersAreNotRetried) {
   struct Case {
     Json step;
@@ -470,7 +472,7 @@ TEST_F(LlmTest, MalformedAnswersAreNotRetried) {
     serve(Json::array({k.step, {{"content", "must not be reached"}}}));
     auto r = make(config()).chat(ask("hi"));
     ASSERT_FALSE(r.ok()) << k.step.dump();
-    EXPECT_EQ(r.error().kind, ErrorKind::failed);
+    EXPECT_EQ(r.error().kind, ErrorKind::environment);
     EXPECT_EQ(r.error().message.rfind(m_server->base_url() + " " + k.message, 0), 0u) << r.error().message;
     EXPECT_EQ(requests().size(), 1u) << k.step.dump();
   }
@@ -500,7 +502,7 @@ TEST_F(LlmTest, ClientErrorsAreNotRetriedAndSayWhatIsWrong) {
     ASSERT_FALSE(r.ok()) << k.step.dump();
     std::string expected = k.message;
     expected.replace(expected.find("{base}"), 6, m_server->base_url());
-    EXPECT_EQ(r.error().kind, ErrorKind::failed);
+    EXPECT_EQ(r.error().kind, ErrorKind::environment);
     EXPECT_EQ(r.error().message, expected);
     EXPECT_EQ(requests().size(), 1u) << k.step.dump();
   }
@@ -651,7 +653,7 @@ TEST_F(LlmCassetteTest, AChangedRequestNamesTheClosestRecordedOne) {
   LlmClient client = replayer();
   auto r = client.chat(ask("stack the green block on the blue block"));
   ASSERT_FALSE(r.ok());
-  EXPECT_EQ(r.error().kind, ErrorKind::failed);
+  EXPECT_EQ(r.error().kind, ErrorKind::environment);
   EXPECT_EQ(r.error().message,
             "no answer recorded in " + cassette() +
                 " for this chat/completions request (\"stack the green block on the blue block\"); the closest "
