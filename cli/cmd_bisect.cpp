@@ -27,10 +27,10 @@ int run_bisect(const BisectOptions& o) {
     for (const auto& p : res->probes)
       probes.push_back({{"commit", p.commit}, {"subject", p.subject}, {"result", std::string(engine::to_string(p.outcome))},
                         {"reason", p.reason}, {"cached", p.cached}});
-    out(format::canonical(format::Json{{"task", res->task_id}, {"instruction", res->instruction}, {"good", res->good},
-                                       {"bad", res->bad}, {"candidates", res->candidates}, {"first_bad", res->first_bad},
-                                       {"subject", res->subject}, {"event", res->event}, {"body", res->body},
-                                       {"probes", probes}}));
+    out_json(format::Json{{"task", res->task_id}, {"instruction", res->instruction}, {"good", res->good},
+                          {"bad", res->bad}, {"candidates", res->candidates}, {"first_bad", res->first_bad},
+                          {"subject", res->subject}, {"event", res->event}, {"body", res->body},
+                          {"probes", probes}});
     return 0;
   }
   std::string text = res->first_bad + " is the first commit where task " + res->task_id + " fails\n";

@@ -32,7 +32,7 @@ int run_branch(const BranchOptions& o) {
     auto b = engine::create_branch(*repo, o.name, o.start);
     if (!b) return report(b.error());
     print_warnings(*repo);
-    if (o.json) out(format::canonical({{"name", b->name}, {"commit", b->commit}}));
+    if (o.json) out_json({{"name", b->name}, {"commit", b->commit}});
     else out("Created branch " + b->name + " at " + short_oid(b->commit, 7) + " " + b->subject + "\n");
     return 0;
   }
@@ -42,7 +42,7 @@ int run_branch(const BranchOptions& o) {
     format::Json arr = format::Json::array();
     for (const auto& b : *list)
       arr.push_back({{"name", b.name}, {"commit", b.commit}, {"subject", b.subject}, {"current", b.current}});
-    out(format::canonical(arr));
+    out_json(arr);
     return 0;
   }
   size_t w = 0;

@@ -27,7 +27,7 @@ int run_clone(const CloneOptions& o) {
   if (o.json) {
     format::Json j = {{"dir", r->dir}, {"url", r->url}, {"branch", r->branch}, {"head", r->head}, {"objects", r->objects}};
     if (!r->notes.empty()) j["notes"] = r->notes;
-    out(format::canonical(j));
+    out_json(j);
     return 0;
   }
   std::string text = "Cloned " + r->url + " into " + r->dir + " (branch " + r->branch + " at " + short_oid(r->head, 7) + ")\n";

@@ -19,7 +19,7 @@ int run_config(const ConfigOptions& o) {
     if (o.json) {
       format::Json j = format::Json::object();
       for (const auto& [k, v] : *s) j[k] = {{"value", o.show_key ? v.value : redact(k, v.value)}, {"origin", v.origin}};
-      out(format::canonical(j));
+      out_json(j);
       return 0;
     }
     std::string text;
@@ -46,8 +46,8 @@ int run_config(const ConfigOptions& o) {
     auto it = s->find(o.key);
     if (it == s->end()) return report(check_setting(o.key, "").error());
     if (o.json) {
-      out(format::canonical({{"key", o.key}, {"value", o.show_key ? it->second.value : redact(o.key, it->second.value)},
-                             {"origin", it->second.origin}}));
+      out_json({{"key", o.key}, {"value", o.show_key ? it->second.value : redact(o.key, it->second.value)},
+                {"origin", it->second.origin}});
       return 0;
     }
     if (it->second.value.empty()) return 1;  // as git config: unset prints nothing, exit 1

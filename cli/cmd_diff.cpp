@@ -66,9 +66,9 @@ int run_behaviour(engine::Repo& repo, const engine::SkillDiff& d, const DiffOpti
                               {"max_error_mm", worst_error_mm(*row.a)}}},
                        {"b", {{"result", std::string(engine::to_string(row.b->outcome))}, {"reason", row.b->reason},
                               {"max_error_mm", worst_error_mm(*row.b)}}}});
-    out(format::canonical({{"from", {{"name", d.from.name}, {"commit", d.from.commit}, {"version", d.from.version}}},
-                           {"to", {{"name", d.to.name}, {"commit", d.to.commit}, {"version", d.to.version}}},
-                           {"tasks", tasks}}));
+    out_json({{"from", {{"name", d.from.name}, {"commit", d.from.commit}, {"version", d.from.version}}},
+              {"to", {{"name", d.to.name}, {"commit", d.to.commit}, {"version", d.to.version}}},
+              {"tasks", tasks}});
     return 0;
   }
   std::string la = label(d.from), lb = label(d.to);
@@ -118,8 +118,8 @@ int run_diff(const DiffOptions& o) {
     auto side = [](const engine::SkillVersion& v) {
       return format::Json{{"name", v.name}, {"id", v.id}, {"commit", v.commit}, {"version", v.version}};
     };
-    out(format::canonical({{"from", side(d->from)}, {"to", side(d->to)}, {"added", d->added}, {"removed", d->removed},
-                           {"hunks", hunks}, {"patch", d->patch}}));
+    out_json({{"from", side(d->from)}, {"to", side(d->to)}, {"added", d->added}, {"removed", d->removed},
+              {"hunks", hunks}, {"patch", d->patch}});
     return 0;
   }
   if (o.stat) {

@@ -94,7 +94,7 @@ int run_doctor(const DoctorOptions& o) {
     line("embeddings   none configured: retrieval uses BM25");
   }
   std::signal(SIGINT, SIG_DFL);
-  if (o.json) out(format::canonical(j));
+  if (o.json) out_json(j);
   else out(text);
   // Ctrl-C says nothing about the service: not "unusable" (exit 3), but interrupted, as skl search.
   if (interrupted()) return report(Error::failed("interrupted", "the check was stopped before it finished; run 'skl doctor' again"));

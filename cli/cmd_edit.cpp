@@ -70,7 +70,7 @@ int run_edit(const EditOptions& o) {
     note("when every conflict is resolved, run 'skl merge --continue'");
     return 0;
   }
-  if (o.json) out("{\"commit\": \"" + r->commit + "\", \"subject\": \"" + json_escape(r->subject) + "\"}\n");
+  if (o.json) out_json(format::Json{{"commit", r->commit}, {"subject", r->subject}});
   else out("[" + short_oid(r->commit, 7) + "] " + r->subject + "\n");
   return 0;
 }

@@ -141,7 +141,7 @@ int run_exec(const ExecOptions& o) {
                       {"error", r->error ? error_json(*r->error) : format::Json(nullptr)},
                       {"pictures", rendered},
                       {"timings", {{"wall_ms", r->wall_ms}, {"cpu_ms", r->cpu_ms}, {"sim_s", r->sim_time}, {"total_ms", total_ms}}}};
-    out(format::canonical(j));
+    out_json(j);
     return r->error ? 1 : 0;
   }
 

@@ -33,7 +33,7 @@ int run_fetch(const FetchOptions& o) {
       updated.push_back({{"ref", u.ref}, {"remote_ref", u.remote_ref}, {"before", u.before}, {"after", u.after}});
     format::Json j = {{"remote", r->remote}, {"url", r->url}, {"updated", updated}, {"objects", r->objects}};
     if (r->notes) j["notes"] = {{"ref", r->notes->ref}, {"before", r->notes->before}, {"after", r->notes->after}};
-    out(format::canonical(j));
+    out_json(j);
     return 0;
   }
   if (r->updated.empty() && !r->notes) {

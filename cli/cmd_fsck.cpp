@@ -19,8 +19,8 @@ int run_fsck(const FsckOptions& o) {
   if (!r) return report(r.error());
   print_warnings(*repo);
   if (o.json) {
-    out(format::canonical({{"commits", r->commits}, {"trees", r->trees}, {"blobs", r->blobs},
-                           {"problems", r->problems}, {"index_rebuilt", r->index_rebuilt}}));
+    out_json({{"commits", r->commits}, {"trees", r->trees}, {"blobs", r->blobs},
+              {"problems", r->problems}, {"index_rebuilt", r->index_rebuilt}});
     return r->problems.empty() ? 0 : 1;
   }
   std::string text = "checked " + std::to_string(r->commits) + " commits, " + std::to_string(r->trees) + " trees, " +

@@ -17,7 +17,7 @@ int run_rebuild(const IndexOptions& o) {
   auto r = engine::rebuild_index(*repo);
   if (!r) return report(r.error());
   print_warnings(*repo);
-  if (o.json) out("{\"path\": \"" + json_escape(r->path) + "\", \"commits\": " + std::to_string(r->commits) + "}\n");
+  if (o.json) out_json(format::Json{{"path", r->path}, {"commits", r->commits}});
   else out("Rebuilt " + r->path + " from " + std::to_string(r->commits) + " commits\n");
   return 0;
 }

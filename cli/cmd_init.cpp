@@ -17,7 +17,7 @@ int run_init(const InitOptions& o) {
   auto repo = engine::Repo::init(dir, op_context());
   if (!repo) return report(repo.error());
   print_warnings(*repo);
-  if (o.json) out("{\"git_dir\": \"" + json_escape(repo->git_dir()) + "\", \"workdir\": \"" + json_escape(repo->workdir()) + "\"}\n");
+  if (o.json) out_json(format::Json{{"git_dir", repo->git_dir()}, {"workdir", repo->workdir()}});
   else out("Initialized empty skill repository in " + repo->git_dir() + "\n");
   return 0;
 }

@@ -41,7 +41,7 @@ int run_log(const LogOptions& o) {
       arr.push_back({{"commit", r.oid},      {"parents", r.parents}, {"author", r.author}, {"email", r.email},
                      {"time", r.time},       {"subject", r.subject}, {"body", r.body},     {"event", r.event},
                      {"skills", r.skills},   {"trailers", r.trailers}});
-    out(format::canonical(arr));
+    out_json(arr);
     return 0;
   }
   bool c = globals().color_out;

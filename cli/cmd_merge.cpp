@@ -18,8 +18,8 @@ int print_result(const engine::MergeResult& r, const MergeOptions& o) {
     const char* names[] = {"up_to_date", "fast_forward", "merged", "conflicts"};
     format::Json conflicts = format::Json::array();
     for (const auto& c : r.conflicts) conflicts.push_back({{"name", c.skill}, {"reason", c.reason}});
-    out(format::canonical({{"outcome", names[static_cast<int>(r.outcome)]}, {"commit", r.commit}, {"theirs", r.theirs},
-                           {"conflicts", conflicts}, {"changed_skills", r.changed_skills}}));
+    out_json({{"outcome", names[static_cast<int>(r.outcome)]}, {"commit", r.commit}, {"theirs", r.theirs},
+              {"conflicts", conflicts}, {"changed_skills", r.changed_skills}});
     return r.outcome == O::conflicts ? 1 : 0;
   }
   switch (r.outcome) {

@@ -17,7 +17,7 @@ int run_mv(const MvOptions& o) {
   auto r = engine::move_skill(*repo, o.old_name, o.new_name, o.message);
   if (!r) return report(r.error());
   print_warnings(*repo);
-  if (o.json) out("{\"commit\": \"" + r->commit + "\", \"subject\": \"" + json_escape(r->subject) + "\"}\n");
+  if (o.json) out_json(format::Json{{"commit", r->commit}, {"subject", r->subject}});
   else out("[" + short_oid(r->commit, 7) + "] " + r->subject + "\n");
   return 0;
 }

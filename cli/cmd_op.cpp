@@ -26,7 +26,7 @@ int run_op_log(const OpOptions& o) {
                      {"user", op.user}, {"time", op.time}, {"target", op.target}, {"changes", changes},
                      {"head_before", op.head_before}, {"head_after", op.head_after}});
     }
-    out(format::canonical(arr));
+    out_json(arr);
     return 0;
   }
   std::string text;

@@ -131,12 +131,12 @@ std::string named(const prompts::ParsedHeader& h, const std::string& name) {
 void print_result(const ProposeOptions& o, const std::string& name, const std::string& header,
                   const engine::CommitResult& r, const std::string& transcript, const std::string& model) {
   if (o.json) {
-    out(format::canonical(format::Json{{"commit", r.commit},
-                                       {"subject", r.subject},
-                                       {"name", name},
-                                       {"header", header},
-                                       {"model", model},
-                                       {"transcript", transcript}}));
+    out_json(format::Json{{"commit", r.commit},
+                          {"subject", r.subject},
+                          {"name", name},
+                          {"header", header},
+                          {"model", model},
+                          {"transcript", transcript}});
     return;
   }
   out(header + "\n[" + short_oid(r.commit, 7) + "] " + r.subject + "\n");
@@ -164,7 +164,7 @@ int run_propose_from_file(const ProposeOptions& o) {
   auto r = engine::propose_skill(*repo, o.text, *text, o.message);
   if (!r) return report(r.error());
   print_warnings(*repo);
-  if (o.json) out("{\"commit\": \"" + r->commit + "\", \"subject\": \"" + json_escape(r->subject) + "\"}\n");
+  if (o.json) out_json(format::Json{{"commit", r->commit}, {"subject", r->subject}});
   else out("[" + short_oid(r->commit, 7) + "] " + r->subject + "\n");
   return 0;
 }
@@ -219,7 +219,7 @@ int run_propose_generate(const ProposeOptions& o) {
   bool interactive = !o.no_input && ::isatty(STDIN_FILENO) == 1;
   while (interactive) {
     std::string shown = header + "\n";
-    if (o.json) std::fprintf(stderr, "%s", shown.c_str());
+    if (o.json) note(header);
     else out(shown);
     auto choice = ask_line("[a]ccept, [r]efine, [e]dit, [q]uit? ");
     std::string c = choice ? *choice : "q";

@@ -45,7 +45,7 @@ int run_pull(const PullOptions& o) {
                       {"merged_ref", r->merged_ref}, {"outcome", outcome_name(m.outcome)}, {"commit", m.commit},
                       {"theirs", m.theirs}, {"conflicts", conflicts}, {"changed_skills", m.changed_skills}};
     if (const auto& n = r->fetch.notes) j["notes"] = {{"ref", n->ref}, {"before", n->before}, {"after", n->after}};
-    out(format::canonical(j));
+    out_json(j);
     return m.outcome == O::conflicts ? 1 : 0;
   }
   std::string text;

@@ -27,7 +27,7 @@ int run_push(const PushOptions& o) {
                       {"before", r->before}, {"after", r->after}, {"up_to_date", r->up_to_date},
                       {"upstream_set", r->upstream_set}};
     if (r->notes) j["notes"] = {{"before", r->notes->before}, {"after", r->notes->after}, {"pushed", r->notes->pushed}};
-    out(format::canonical(j));
+    out_json(j);
     return 0;
   }
   std::string text;

@@ -22,7 +22,7 @@ int run_remote_list(const RemoteOptions& o) {
     format::Json arr = format::Json::array();
     for (const auto& r : *list)
       arr.push_back({{"name", r.name}, {"url", r.url}, {"push_url", r.push_url.empty() ? r.url : r.push_url}});
-    out(format::canonical(arr));
+    out_json(arr);
     return 0;
   }
   std::string text;
@@ -44,7 +44,7 @@ int run_remote_add(const RemoteOptions& o) {
   auto r = engine::add_remote(*repo, o.name, normalize_url(o.url));
   if (!r) return report(r.error());
   print_warnings(*repo);
-  if (o.json) out(format::canonical({{"name", r->name}, {"url", r->url}}));
+  if (o.json) out_json({{"name", r->name}, {"url", r->url}});
   else out("Added remote '" + r->name + "' (" + r->url + ")\n");
   return 0;
 }

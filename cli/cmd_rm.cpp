@@ -17,7 +17,7 @@ int run_rm(const RmOptions& o) {
   auto r = engine::remove_skill(*repo, o.name, o.message);
   if (!r) return report(r.error());
   print_warnings(*repo);
-  if (o.json) out("{\"commit\": \"" + r->commit + "\", \"subject\": \"" + json_escape(r->subject) + "\"}\n");
+  if (o.json) out_json(format::Json{{"commit", r->commit}, {"subject", r->subject}});
   else out("[" + short_oid(r->commit, 7) + "] " + r->subject + "\n");
   return 0;
 }

@@ -66,7 +66,7 @@ int run_run(const RunOptions& o) {
                       {"prompt", r->prompt_sha}};
     if (saved) j["saved"] = {{"task", task_id}, {"commit", saved->commit}, {"subject", saved->subject}};
     if (setup) j["scene_setup"] = setup->transcript;
-    out(format::canonical(j));
+    out_json(j);
     return r->rollout.ok ? 0 : 1;
   }
   std::string x = "task: " + r->instruction + "\nskills offered:";

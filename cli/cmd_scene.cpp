@@ -125,14 +125,14 @@ int run_scene_new(const SceneOptions& o) {
   std::string summary = std::to_string(scene->objects.size()) + " object" + (scene->objects.size() == 1 ? "" : "s") +
                         " (seed " + std::to_string(o.seed) + ")";
   if (o.out.empty()) {
-    out(text);
+    out_data(text);  // the scene file's text, exactly
     note("made " + summary);
     return 0;
   }
   if (auto st = write_file_atomically(o.out, text, o.force); !st) return report(st.error());
   if (o.json)
-    out(format::canonical({{"path", o.out}, {"objects", scene->objects.size()}, {"seed", o.seed},
-                           {"name", o.name.empty() ? format::Json(nullptr) : format::Json(o.name)}}));
+    out_json({{"path", o.out}, {"objects", scene->objects.size()}, {"seed", o.seed},
+              {"name", o.name.empty() ? format::Json(nullptr) : format::Json(o.name)}});
   note("wrote " + o.out + ": " + summary);
   return 0;
 }
@@ -145,9 +145,9 @@ int run_scene_show(const SceneOptions& o) {
     format::Json arr = format::Json::array();
     for (const auto& r : rels) arr.push_back({{"kind", r.kind}, {"a", r.a}, {"b", r.b}, {"distance", r.distance}});
     format::Json j = format::to_json(*scene);
-    out(format::canonical({{"name", scene->name.empty() ? format::Json(nullptr) : format::Json(scene->name)},
-                           {"objects", j.at("objects")},
-                           {"relations", arr}}));
+    out_json({{"name", scene->name.empty() ? format::Json(nullptr) : format::Json(scene->name)},
+              {"objects", j.at("objects")},
+              {"relations", arr}});
     return 0;
   }
   size_t n = scene->objects.size();
@@ -193,8 +193,8 @@ int run_scene_save(const SceneOptions& o) {
   if (!c) return report(c.error());
   print_warnings(*repo);
   if (o.json) {
-    out(format::canonical(format::Json{{"commit", c->commit}, {"subject", c->subject}, {"scene", o.name},
-                                       {"path", format::scene_path(o.name)}, {"session", s->id}, {"turn", t.number}}));
+    out_json(format::Json{{"commit", c->commit}, {"subject", c->subject}, {"scene", o.name},
+                          {"path", format::scene_path(o.name)}, {"session", s->id}, {"turn", t.number}});
     return 0;
   }
   out("[" + short_oid(c->commit, 7) + "] " + c->subject + "\n");

@@ -124,7 +124,7 @@ int run_search(const SearchOptions& o) {
                       {"skills", skills},        {"notes", res->notes},     {"task_count", res->task_count},
                       {"skill_count", res->skill_count}, {"embedded", res->embedded},
                       {"model", embedder ? embedder->model : std::string()}};
-    out(format::canonical(j));
+    out_json(j);
     return 0;
   }
   std::string text;

@@ -25,7 +25,7 @@ int run_session_list(const SessionOptions& o) {
       arr.push_back({{"id", s.id}, {"skill", s.skill}, {"instruction", s.instruction}, {"branch", s.branch},
                      {"status", s.status}, {"turns", s.turns}, {"current", s.current}, {"started", s.started_ms / 1000},
                      {"head", s.head}, {"ref", "refs/skl/sessions/" + s.id}});
-    out(format::canonical(arr));
+    out_json(arr);
     return 0;
   }
   if (list->empty()) {
@@ -52,8 +52,8 @@ int run_session_switch(const SessionOptions& o) {
   if (!s) return report(s.error());
   print_warnings(*repo);
   if (o.json) {
-    out(format::canonical(format::Json{{"id", s->id}, {"skill", s->skill}, {"instruction", s->instruction},
-                                       {"turns", static_cast<int>(s->turns.size())}, {"status", s->status}}));
+    out_json(format::Json{{"id", s->id}, {"skill", s->skill}, {"instruction", s->instruction},
+                          {"turns", static_cast<int>(s->turns.size())}, {"status", s->status}});
     return 0;
   }
   out("session " + s->id + " is current: " + s->skill + ", \"" + s->instruction + "\", turn " +

@@ -1,4 +1,6 @@
 // skl show SKILL[@REV]: one version of a skill: source, version number, dependencies.
+#include <unistd.h>
+
 #include "cli/commands.h"
 #include "cli/common.h"
 #include "engine/skills.h"
@@ -21,7 +23,10 @@ int run_show(const ShowOptions& o) {
   if (!v) return report(v.error());
   print_warnings(*repo);
   if (o.source_only) {
-    out(v->source);
+    // The source exactly when it goes to a file or a pipe (skl show NAME --source > NAME.py); on a
+    // terminal its control characters are shown, as everywhere else.
+    if (::isatty(STDOUT_FILENO)) out(v->source);
+    else out_data(v->source);
     return 0;
   }
   if (o.json) {
@@ -30,7 +35,7 @@ int run_show(const ShowOptions& o) {
                       {"commit", v->commit},   {"version", v->version},   {"versions", v->version_count},
                       {"version_commit", v->version_commit}, {"event", v->event}, {"calls", v->calls},
                       {"called_by", v->callers}};
-    out(format::canonical(j));
+    out_json(j);
     return 0;
   }
   bool c = globals().color_out;

@@ -36,7 +36,7 @@ int run_status(const StatusOptions& o) {
     for (const auto& l : s.local_changes) local.push_back({{"path", l.path}, {"kind", l.kind}});
     j["local_changes"] = local;
     j["problems"] = s.problems;
-    out(format::canonical(j));
+    out_json(j);
     return 0;
   }
   std::string text;

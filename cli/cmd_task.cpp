@@ -88,8 +88,8 @@ int run_task_add(const TaskOptions& o) {
   print_warnings(*repo);
   sim::Account acc = sim::account_of(r->initial_scene, r->final_scene);
   if (o.json) {
-    out(format::canonical(format::Json{{"task", id}, {"skill", skill->name}, {"commit", c->commit}, {"subject", c->subject},
-                                       {"moved", acc.moved.size()}, {"checks", o.checks.size()}}) );
+    out_json(format::Json{{"task", id}, {"skill", skill->name}, {"commit", c->commit}, {"subject", c->subject},
+                          {"moved", acc.moved.size()}, {"checks", o.checks.size()}} );
     return 0;
   }
   out("[" + short_oid(c->commit, 7) + "] " + c->subject + "\n");
@@ -125,7 +125,7 @@ int run_task_list(const TaskOptions& o) {
   if (o.json) {
     format::Json a = format::Json::array();
     for (const auto& t : *tasks) a.push_back(task_json(t, false));
-    out(format::canonical(a));
+    out_json(a);
     return 0;
   }
   std::string text;
@@ -143,7 +143,7 @@ int run_task_show(const TaskOptions& o) {
   auto t = engine::find_task(*repo, o.id);
   if (!t) return report(t.error());
   if (o.json) {
-    out(format::canonical(task_json(*t, true)));
+    out_json(task_json(*t, true));
     return 0;
   }
   std::string text = "task " + t->task.id + " of " + (t->skill_name.empty() ? "(no skill)" : t->skill_name) + "\n";
@@ -177,7 +177,7 @@ int run_task_rm(const TaskOptions& o) {
   auto c = engine::remove_task(*repo, o.id, o.message);
   if (!c) return report(c.error());
   print_warnings(*repo);
-  if (o.json) out(format::canonical(format::Json{{"commit", c->commit}, {"subject", c->subject}}));
+  if (o.json) out_json(format::Json{{"commit", c->commit}, {"subject", c->subject}});
   else out("[" + short_oid(c->commit, 7) + "] " + c->subject + "\n");
   return 0;
 }

@@ -153,7 +153,7 @@ format::Json session_json(const engine::Session& s) {
 }
 
 int show_session(engine::Repo& repo, const engine::Session& s, bool json) {
-  if (json) out(format::canonical(session_json(s)));
+  if (json) out_json(session_json(s));
   else out(turn_text(repo, s));
   return 0;
 }
@@ -539,7 +539,7 @@ int interactive(engine::Repo& repo, Context& c, TurnFn first) {
         }
         if (!a->failing.empty()) {
           warn("accept refused: " + std::to_string(a->failing.size()) + " earlier task(s) fail with this version");
-          for (const auto& f : a->failing) std::fprintf(stderr, "  %s  %s  %s\n", f.result.c_str(), f.task.c_str(), f.reason.c_str());
+          for (const auto& f : a->failing) note("  " + f.result + "  " + f.task + "  " + f.reason);
           continue;
         }
         if (a->merged) note("merged with the change the branch made to " + a->skill + " since the session started");
@@ -578,7 +578,7 @@ int run_accept(const TeachOptions& o) {
     return f;
   };
   if (!a->failing.empty() && !a->forced) {
-    if (o.json) out(format::canonical(format::Json{{"accepted", false}, {"failing", failing_json()}}));
+    if (o.json) out_json(format::Json{{"accepted", false}, {"failing", failing_json()}});
     std::string list;
     for (const auto& f : a->failing) list += "\n  " + f.result + "  " + f.skill + "  " + f.task + "  " + f.instruction + "\n        " + f.reason;
     report(Error::failed("accept refused: " + std::to_string(a->failing.size()) + " earlier task" + (a->failing.size() == 1 ? " fails" : "s fail") +
@@ -588,9 +588,9 @@ int run_accept(const TeachOptions& o) {
   }
   if (a->merged) note("merged with the change the branch made to " + a->skill + " since the session started");
   if (o.json) {
-    out(format::canonical(format::Json{{"accepted", true}, {"commit", a->commit.commit}, {"subject", a->commit.subject},
-                                       {"task", a->task_id}, {"forced", a->forced}, {"failing", failing_json()},
-                                       {"merged", a->merged}}));
+    out_json(format::Json{{"accepted", true}, {"commit", a->commit.commit}, {"subject", a->commit.subject},
+                          {"task", a->task_id}, {"forced", a->forced}, {"failing", failing_json()},
+                          {"merged", a->merged}});
     return 0;
   }
   out("[" + short_oid(a->commit.commit, 7) + "] " + a->commit.subject + "\n");
@@ -603,7 +603,7 @@ int run_abandon(const TeachOptions& o) {
   if (!repo) return report(repo.error());
   auto a = engine::abandon(*repo, o.text);
   if (!a) return report(a.error());
-  if (o.json) out(format::canonical(format::Json{{"commit", a->commit}, {"subject", a->subject}}));
+  if (o.json) out_json(format::Json{{"commit", a->commit}, {"subject", a->subject}});
   else out("[" + short_oid(a->commit, 7) + "] " + a->subject + "\n");
   note("the session's ref is kept for inspection");
   return 0;

@@ -236,7 +236,7 @@ int run_test(const TestCliOptions& c) {
   }
   const int rc = run->failed() + run->flaky() > 0 ? 1 : 0;
   if (c.json) {
-    out(format::canonical(engine::to_json(*run)));
+    out_json(engine::to_json(*run));
     return rc;
   }
   if (c.tap) {

@@ -46,7 +46,7 @@ int print_undo(const engine::UndoResult& r, const char* verb, const UndoOptions&
     for (const auto& c : r.changes) changes.push_back({{"ref", c.ref}, {"before", c.before}, {"after", c.after}});
     format::Json j = {{"operation", r.undone.id}, {"description", r.undone.description}, {"changes", changes}};
     if (!reopened.empty()) j["session_reopened"] = reopened;
-    out(format::canonical(j));
+    out_json(j);
     return 0;
   }
   std::string text = std::string(verb) + " operation " + short_oid(r.undone.id, 12) + ": " + r.undone.description + "\n";

@@ -37,23 +37,39 @@ engine::OpContext op_context() {
 
 Result<engine::Repo> open_repo() { return engine::Repo::open(globals().dir, op_context()); }
 
+namespace {
+
+void write_all(std::FILE* f, std::string_view text) {
+  if (std::fwrite(text.data(), 1, text.size(), f) != text.size()) {
+    if (errno == EPIPE) std::_Exit(0);
+  }
+}
+
+}  // namespace
+
 int report(const Error& e) {
-  std::string prefix = colored("error:", "\033[31m", globals().color_err);
-  std::fprintf(stderr, "%s %s\n", prefix.c_str(), e.message.c_str());
-  if (!e.hint.empty()) std::fprintf(stderr, "%s %s\n", colored("hint:", "\033[33m", globals().color_err).c_str(), e.hint.c_str());
+  std::string text = colored("error:", "\033[31m", globals().color_err) + " " + e.message + "\n";
+  if (!e.hint.empty()) text += colored("hint:", "\033[33m", globals().color_err) + " " + e.hint + "\n";
+  write_all(stderr, for_terminal(text));
   return exit_code_for(e.kind);
 }
 
 void warn(const std::string& message, const std::string& hint) {
-  std::fprintf(stderr, "%s %s\n", colored("warning:", "\033[33m", globals().color_err).c_str(), message.c_str());
-  if (!hint.empty()) std::fprintf(stderr, "%s %s\n", colored("hint:", "\033[33m", globals().color_err).c_str(), hint.c_str());
+  std::string text = colored("warning:", "\033[33m", globals().color_err) + " " + message + "\n";
+  if (!hint.empty()) text += colored("hint:", "\033[33m", globals().color_err) + " " + hint + "\n";
+  write_all(stderr, for_terminal(text));
 }
 
 void print_warnings(engine::Repo& repo) {
   for (const auto& w : repo.take_warnings()) warn(w.message, w.hint);
 }
 
-void note(const std::string& message) { std::fprintf(stderr, "%s\n", message.c_str()); }
+void note(const std::string& message) { write_all(stderr, for_terminal(message + "\n")); }
+
+void note_part(const std::string& text) {
+  write_all(stderr, text);
+  std::fflush(stderr);
+}
 
 Result<std::string> read_input_file(const std::string& path) {
   if (path == "-") {
@@ -122,36 +138,10 @@ std::string relative_time(int64_t t) {
   return unit(d / (86400 * 365), "year");
 }
 
-std::string colored(const std::string& s, const char* ansi, bool enabled) {
-  return enabled ? std::string(ansi) + s + "\033[0m" : s;
-}
+void out(const std::string& text) { write_all(stdout, for_terminal(text)); }
 
-std::string json_escape(const std::string& s) {
-  std::string o;
-  for (char c : s) {
-    switch (c) {
-      case '"': o += "\\\""; break;
-      case '\\': o += "\\\\"; break;
-      case '\n': o += "\\n"; break;
-      case '\t': o += "\\t"; break;
-      case '\r': o += "\\r"; break;
-      default:
-        if (static_cast<unsigned char>(c) < 0x20) {
-          char b[8];
-          std::snprintf(b, sizeof b, "\\u%04x", c);
-          o += b;
-        } else {
-          o += c;
-        }
-    }
-  }
-  return o;
-}
+void out_json(const format::Json& j) { write_all(stdout, json_text(j)); }
 
-void out(const std::string& text) {
-  if (std::fwrite(text.data(), 1, text.size(), stdout) != text.size()) {
-    if (errno == EPIPE) std::_Exit(0);
-  }
-}
+void out_data(const std::string& bytes) { write_all(stdout, bytes); }
 
 }  // namespace skl::cli

@@ -7,9 +7,12 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "engine/repo.h"
+#include "cli/terminal.h"
+#include "repo_format/json_io.h"
 #include "repo_format/result.h"
 
 namespace skl::cli {
@@ -38,12 +41,18 @@ CLI::App* add_command(CLI::App& app, const char* name, const char* description, 
 engine::OpContext op_context();
 Result<engine::Repo> open_repo();
 
+// Everything skl prints for people goes through out(), note(), warn() and report(), which show
+// control characters instead of sending them to the terminal (cli/terminal.h): repository
+// content (commit messages, docstrings, instructions, names) and code output may hold any bytes.
+
 // Prints "error: …" and "hint: …" on stderr and returns the exit code for the error's kind.
 int report(const Error& e);
 void print_warnings(engine::Repo& repo);
 void warn(const std::string& message, const std::string& hint = {});
 // Progress and status lines go to stderr (stdout carries results only).
 void note(const std::string& message);
+// `text` on stderr as it is, without a newline: a prompt, or a progress line that redraws itself.
+void note_part(const std::string& text);
 
 // Reads a whole file ("-" = stdin); a clear error when it cannot.
 Result<std::string> read_input_file(const std::string& path);
@@ -59,10 +68,13 @@ Result<EditedText> edit_in_editor(const std::string& initial, const std::string&
 std::string short_oid(const std::string& oid, size_t n = 10);
 std::string format_time(int64_t t, int tz_offset_min);  // "2026-12-13 02:30:00 +0000"
 std::string relative_time(int64_t t);                  // "3 minutes ago"
-std::string colored(const std::string& s, const char* ansi, bool enabled);
-std::string json_escape(const std::string& s);
 
-// Writes `text` to stdout; a closed pipe (skl log | head) ends quietly.
+// Writes human-readable `text` to stdout through visible() (colour codes from colored() kept); a
+// closed pipe (skl log | head) ends quietly.
 void out(const std::string& text);
+// Writes `j` to stdout exactly, as json_text() (cli/terminal.h) makes it: every --json.
+void out_json(const format::Json& j);
+// Writes `bytes` to stdout unchanged: data that is not for people (a skill's source for a file).
+void out_data(const std::string& bytes);
 
 }  // namespace skl::cli

@@ -77,14 +77,13 @@ int main(int argc, char** argv) {
     std::string cmd;
     for (const auto* sub : app.get_subcommands()) cmd = sub->get_name();
     std::string what = parse_error_message(app, e, argc, argv);
-    std::fprintf(stderr, "error: %s\n", what.c_str());
-    std::fprintf(stderr, "hint: see 'skl %s--help'\n", cmd.empty() ? "" : (cmd + " ").c_str());
+    report(skl::Error::invalid(what, "see 'skl " + (cmd.empty() ? "" : cmd + " ") + "--help'"));
     return 2;
   } catch (const skl::Fatal& e) {
-    std::fprintf(stderr, "fatal: %s\n", e.what());
+    note(std::string("fatal: ") + e.what());
     return 3;
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "fatal: internal error: %s\n", e.what());
+    note(std::string("fatal: internal error: ") + e.what());
     return 3;
   }
   std::fflush(stdout);

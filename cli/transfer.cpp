@@ -91,14 +91,14 @@ void TransferReporter::on_message(std::string_view text) {
     start = i + 1;
     if (c == '\r') {
       if (m_tty && !m_quiet) {
-        std::fprintf(stderr, "\rremote: %s", seg.c_str());
+        std::fprintf(stderr, "\rremote: %s", visible_line(seg).c_str());  // the server's text, shown
         m_line_open = true;
       }
       continue;
     }
     if (m_line_open) std::fputc(m_tty ? '\r' : '\n', stderr);
     m_line_open = false;
-    std::fprintf(stderr, "remote: %s\n", seg.c_str());
+    std::fprintf(stderr, "remote: %s\n", visible_line(seg).c_str());
   }
   m_pending.erase(0, start);
 }
@@ -106,7 +106,7 @@ void TransferReporter::on_message(std::string_view text) {
 void TransferReporter::finish() {
   if (!m_pending.empty()) {
     end_line();
-    std::fprintf(stderr, "remote: %s\n", m_pending.c_str());
+    std::fprintf(stderr, "remote: %s\n", visible_line(m_pending).c_str());
     m_pending.clear();
   }
   end_line();
