@@ -83,7 +83,7 @@ void setup_edit(CLI::App& app) {
   g_name_option = cmd->add_option("NAME", o->name, "Skill to edit (none: the open teaching session's current attempt)");
   cmd->add_option("--task-file", o->task_file, "With no NAME: the attempt's task code from FILE")->type_name("FILE");
   cmd->add_option("--file", o->file, "Take the new source from FILE ('-' = stdin) instead of $EDITOR")->type_name("FILE");
-  cmd->add_option("-m,--message", o->message, "What changed and why (the commit body)")->type_name("TEXT");
+  cmd->add_option("-m,--message", o->message, "What changed and why (the commit body)")->type_name("TEXT")->check(utf8_text());
   cmd->add_flag("--json", o->json, "Print the new commit as JSON");
 }
 

@@ -68,7 +68,7 @@ void setup_merge(CLI::App& app) {
   cmd->add_flag("--continue", o->cont, "Finish a merge whose conflicts are all resolved");
   cmd->add_flag("--abort", o->abort, "Abandon a merge in progress (nothing was changed)");
   cmd->add_flag("--no-ff", o->no_ff, "Create a merge commit even when a fast-forward is possible");
-  cmd->add_option("-m,--message", o->message, "Text for the merge commit's body")->type_name("TEXT");
+  cmd->add_option("-m,--message", o->message, "Text for the merge commit's body")->type_name("TEXT")->check(utf8_text());
   cmd->add_flag("--json", o->json, "Print the outcome as JSON");
 }
 

@@ -29,7 +29,7 @@ void setup_mv(CLI::App& app) {
   auto* cmd = add_command(app, "mv", "Rename a skill (its id and history stay)", o, run_mv);
   cmd->add_option("OLD", o->old_name, "Current name")->required();
   cmd->add_option("NEW", o->new_name, "New name (a Python identifier)")->required();
-  cmd->add_option("-m,--message", o->message, "Why (the commit body)")->type_name("TEXT");
+  cmd->add_option("-m,--message", o->message, "Why (the commit body)")->type_name("TEXT")->check(utf8_text());
   cmd->add_flag("--json", o->json, "Print the new commit as JSON");
 }
 

@@ -334,7 +334,8 @@ void setup_propose(CLI::App& app) {
                           run_propose);
   cmd->add_option("TEXT", o->text,
                   "What the new skill does; with --header, the skill's NAME; with --refine, the change in words")
-      ->required();
+      ->required()
+      ->check(utf8_text());
   auto* header = cmd->add_option("--header", o->header, "Take the def line and docstring from FILE ('-' = stdin) instead of the LLM; TEXT is then the NAME")
                      ->type_name("FILE");
   auto* name = cmd->add_option("--name", o->name, "Name the new skill NAME instead of the name the LLM chose")->type_name("NAME");
@@ -342,7 +343,7 @@ void setup_propose(CLI::App& app) {
                      ->type_name("NAME");
   header->excludes(name)->excludes(refine);
   name->excludes(refine);
-  cmd->add_option("-m,--message", o->message, "Why this skill is proposed (the commit body; default: TEXT)")->type_name("TEXT");
+  cmd->add_option("-m,--message", o->message, "Why this skill is proposed (the commit body; default: TEXT)")->type_name("TEXT")->check(utf8_text());
   cmd->add_flag("--no-input", o->no_input, "Commit the generated header without asking, even in a terminal");
   cmd->add_flag("--json", o->json, "Print the new commit as JSON");
   cmd->footer(

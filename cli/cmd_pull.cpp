@@ -83,7 +83,7 @@ void setup_pull(CLI::App& app) {
   auto* cmd = add_command(app, "pull", "Fetch from a remote and merge its branch into the current one", o, run_pull);
   cmd->add_option("REMOTE", o->remote, "Remote to pull from (default: the current branch's upstream, else origin)");
   cmd->add_option("BRANCH", o->branch, "The remote's branch to merge (default: the upstream, else the current branch's name)");
-  cmd->add_option("-m,--message", o->message, "Text for the merge commit's body")->type_name("TEXT");
+  cmd->add_option("-m,--message", o->message, "Text for the merge commit's body")->type_name("TEXT")->check(utf8_text());
   cmd->add_flag("-q,--quiet", o->quiet, "Print no progress");
   cmd->add_flag("--json", o->json, "Print the outcome as JSON");
   cmd->footer(

@@ -30,7 +30,7 @@ void setup_revert(CLI::App& app) {
   auto o = std::make_shared<RevertOptions>();
   auto* cmd = add_command(app, "revert", "Restore an earlier version of a skill as a new commit", o, run_revert);
   cmd->add_option("SKILL[@REV]", o->target, "Skill and the version to restore (default: the previous version)")->required();
-  cmd->add_option("-m,--message", o->message, "Why (the commit body)")->type_name("TEXT");
+  cmd->add_option("-m,--message", o->message, "Why (the commit body)")->type_name("TEXT")->check(utf8_text());
   cmd->add_flag("--json", o->json, "Print the new commit as JSON");
 }
 

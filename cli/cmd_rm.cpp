@@ -28,7 +28,7 @@ void setup_rm(CLI::App& app) {
   auto o = std::make_shared<RmOptions>();
   auto* cmd = add_command(app, "rm", "Remove a skill (history keeps it; revert restores it)", o, run_rm);
   cmd->add_option("NAME", o->name, "Skill to remove")->required();
-  cmd->add_option("-m,--message", o->message, "Why (the commit body)")->type_name("TEXT");
+  cmd->add_option("-m,--message", o->message, "Why (the commit body)")->type_name("TEXT")->check(utf8_text());
   cmd->add_flag("--json", o->json, "Print the new commit as JSON");
 }
 

@@ -94,9 +94,9 @@ int run_run(const RunOptions& o) {
 void setup_run(CLI::App& app) {
   auto o = std::make_shared<RunOptions>();
   auto* cmd = add_command(app, "run", "Use the library on an instruction: generate task code with the skills, roll it out", o, run_run);
-  cmd->add_option("INSTRUCTION", o->instruction, "What to do, in words")->required();
+  cmd->add_option("INSTRUCTION", o->instruction, "What to do, in words")->required()->check(utf8_text());
   cmd->add_option("--scene", o->scene, "A scene file, a saved scene's name, a spec such as \"3 red blocks\", or words for the task-setup prompt")->required()->type_name("SCENE");
-  cmd->add_option("--hint", o->hint, "Skills or tasks to use (\"use place_next_to\")")->type_name("TEXT");
+  cmd->add_option("--hint", o->hint, "Skills or tasks to use (\"use place_next_to\")")->type_name("TEXT")->check(utf8_text());
   cmd->add_option("--seed", o->seed, "Seed of the rollout and of a spec scene's layout (default: 0)")->type_name("N");
   cmd->add_flag("--save", o->save, "Record a good result as an accepted task of the first skill the code calls");
   cmd->add_flag("--json", o->json, "Print the code, the rollout and what was saved as JSON");

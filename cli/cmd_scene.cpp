@@ -230,7 +230,7 @@ void setup_scene(CLI::App& app) {
   auto no = std::make_shared<SceneOptions>();
   auto* nw = add_command(*scene, "new", "Make a scene from a spec such as \"4 blue blocks, 1 red block, 1 zone\"", no,
                          run_scene_new);
-  nw->add_option("SPEC", no->spec, "What the scene holds (the words below)")->required();
+  nw->add_option("SPEC", no->spec, "What the scene holds (the words below)")->required()->check(utf8_text());
   nw->add_option("--seed", no->seed, "Where the objects go: the same spec and seed give the same scene (default: 0)")
       ->type_name("N")
       ->transform(CLI::Validator(

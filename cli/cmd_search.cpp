@@ -139,14 +139,15 @@ int run_search(const SearchOptions& o) {
 void setup_search(CLI::App& app) {
   auto o = std::make_shared<SearchOptions>();
   auto* cmd = add_command(app, "search", "Show the tasks and skills retrieval would pick for an instruction", o, run_search);
-  cmd->add_option("INSTRUCTION", o->instruction, "The instruction to retrieve examples and skills for")->required();
+  cmd->add_option("INSTRUCTION", o->instruction, "The instruction to retrieve examples and skills for")->required()->check(utf8_text());
   cmd->add_option("-k,--top", o->k, "Show at most N tasks and N skills (default: 10)")
       ->type_name("N")
       ->check(CLI::PositiveNumber);
   cmd->add_option("--hint", o->hint,
                   "Free text naming skills (\"use move_block\") or tasks (\"like the task where we stacked the red "
                   "blocks\"): these are always included")
-      ->type_name("TEXT");
+      ->type_name("TEXT")
+      ->check(utf8_text());
   cmd->add_option("--branch", o->branch, "Search this branch instead of the current one")->type_name("NAME");
   auto* skills_only = cmd->add_flag("--skills-only", o->skills_only, "Search the skills only");
   auto* tasks_only = cmd->add_flag("--tasks-only", o->tasks_only, "Search the accepted tasks only");

@@ -201,7 +201,7 @@ void setup_task(CLI::App& app) {
   auto* add = add_command(*task, "add", "Roll task code out, record its final scene and commit it as an accepted task", ao,
                           run_task_add);
   add->add_option("SKILL", ao->skill, "The skill the task tests")->required();
-  add->add_option("--instruction", ao->instruction, "What the task asks, in words")->required()->type_name("TEXT");
+  add->add_option("--instruction", ao->instruction, "What the task asks, in words")->required()->type_name("TEXT")->check(utf8_text());
   add->add_option("--scene", ao->scene, "A scene file, a saved scene's name or a spec such as \"3 red blocks\"")
       ->required()
       ->type_name("SCENE");
@@ -213,7 +213,7 @@ void setup_task(CLI::App& app) {
   add->add_option("--time-limit", ao->time_limit, "Wall-clock limit of the rollout in seconds (default: 120)")
       ->type_name("SEC")
       ->check(CLI::PositiveNumber);
-  add->add_option("-m,--message", ao->message, "Why: the commit body")->type_name("TEXT");
+  add->add_option("-m,--message", ao->message, "Why: the commit body")->type_name("TEXT")->check(utf8_text());
   add->add_flag("--json", ao->json, "Print the task id and the commit as JSON");
 
   auto lo = std::make_shared<TaskOptions>();
@@ -229,7 +229,7 @@ void setup_task(CLI::App& app) {
   auto ro = std::make_shared<TaskOptions>();
   auto* rm = add_command(*task, "rm", "Remove a task (one commit; 'skl undo' brings it back)", ro, run_task_rm);
   rm->add_option("ID", ro->id, "Task id or a unique prefix")->required();
-  rm->add_option("-m,--message", ro->message, "Why: the commit body")->type_name("TEXT");
+  rm->add_option("-m,--message", ro->message, "Why: the commit body")->type_name("TEXT")->check(utf8_text());
   rm->add_flag("--json", ro->json, "Print the commit as JSON");
 }
 

@@ -670,7 +670,7 @@ void setup_teach(CLI::App& app) {
   auto o = std::make_shared<TeachOptions>();
   auto* cmd = add_command(app, "teach", "Teach a skill on a task: the LLM writes it, the simulator shows it, you correct it", o, run_teach);
   cmd->add_option("SKILL", o->skill, "The skill to teach (propose it first)")->required();
-  cmd->add_option("--task", o->task, "The task, in words")->required()->type_name("TEXT");
+  cmd->add_option("--task", o->task, "The task, in words")->required()->type_name("TEXT")->check(utf8_text());
   cmd->add_option("--scene", o->scene, "A scene file, a saved scene's name, a spec such as \"2 red blocks, 1 blue block\", or words for the task-setup prompt")
       ->required()
       ->type_name("SCENE");
@@ -683,7 +683,7 @@ void setup_teach(CLI::App& app) {
   auto add_turn = [&](const char* name, const char* desc, auto fn, bool text, bool need_llm,
                       std::shared_ptr<TeachOptions> to = std::make_shared<TeachOptions>()) {
     auto* c = add_command(app, name, desc, to, [fn, need_llm](const TeachOptions& x) { return turn_command(x, need_llm, [&](engine::Repo& r, engine::TeachContext& ctx) { return fn(r, ctx, x); }); });
-    if (text) c->add_option("TEXT", to->text, "Your words")->required();
+    if (text) c->add_option("TEXT", to->text, "Your words")->required()->check(utf8_text());
     if (need_llm) c->add_option("--candidates", to->candidates, "Generate N candidates (default: 1)")->type_name("N")->check(CLI::Range(1, 8));
     c->add_flag("--json", to->json, "Print the session as JSON");
     return c;
@@ -712,7 +712,7 @@ void setup_teach(CLI::App& app) {
   acc->add_flag("--json", ao->json, "Print the result as JSON");
   auto xo = std::make_shared<TeachOptions>();
   auto* ab = add_command(app, "abandon", "Close the session without changing the branch (its ref is kept)", xo, run_abandon);
-  ab->add_option("TEXT", xo->text, "Why (the commit body)");
+  ab->add_option("TEXT", xo->text, "Why (the commit body)")->check(utf8_text());
   ab->add_flag("--json", xo->json, "Print the commit as JSON");
 }
 

@@ -25,6 +25,12 @@ static int g_exit = 0;
 void set_exit(int code) { g_exit = code; }
 int exit_code() { return g_exit; }
 
+const CLI::Validator& utf8_text() {
+  // No description: --help shows the option as before.
+  static const CLI::Validator v([](std::string& s) { return format::utf8_problem(s, "the text"); }, "");
+  return v;
+}
+
 engine::OpContext op_context() {
   engine::OpContext ctx;
   ctx.command_line = globals().command_line;

@@ -38,6 +38,11 @@ CLI::App* add_command(CLI::App& app, const char* name, const char* description, 
   return cmd;
 }
 
+// The check of every option whose words go into records, prompts or commit messages (a task, an
+// instruction, a correction, -m): JSON cannot carry bytes that are not UTF-8, so they are a usage
+// error (exit 2) that names the option. File names are not checked: a path may be any bytes.
+const CLI::Validator& utf8_text();
+
 engine::OpContext op_context();
 Result<engine::Repo> open_repo();
 

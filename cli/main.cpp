@@ -52,7 +52,24 @@ int main(int argc, char** argv) {
   if (!isatty(STDOUT_FILENO)) std::setvbuf(stdout, nullptr, _IOFBF, 1 << 16);
 
   Globals& g = globals();
-  for (int i = 0; i < argc; ++i) g.command_line += (i ? " " : "") + std::string(i ? argv[i] : "skl");
+  // For the operation log (a JSON record): an argument that is not UTF-8 (a file name may be any
+  // bytes) is recorded with those bytes as \xNN.
+  for (int i = 0; i < argc; ++i) {
+    std::string_view a = i ? argv[i] : "skl";
+    if (i) g.command_line += ' ';
+    for (size_t k = 0; k < a.size();) {
+      size_t n = skl::format::utf8_length(a, k);
+      if (n == 0) {
+        char b[8];
+        std::snprintf(b, sizeof b, "\\x%02x", static_cast<unsigned char>(a[k]));
+        g.command_line += b;
+        ++k;
+      } else {
+        g.command_line.append(a, k, n);
+        k += n;
+      }
+    }
+  }
   bool no_color = std::getenv("NO_COLOR") != nullptr;
   g.color_out = !no_color && isatty(STDOUT_FILENO);
   g.color_err = !no_color && isatty(STDERR_FILENO);

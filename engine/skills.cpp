@@ -165,6 +165,8 @@ std::string defined_name(const std::string& source) {
 
 Result<std::string> check_skill_source(const std::string& name, const std::string& source, bool need_docstring) {
   if (source.find('\0') != std::string::npos) return Error::invalid("the source of '" + name + "' contains NUL bytes");
+  // Python refuses such a file, and a record (JSON) cannot carry it.
+  if (std::string p = format::utf8_problem(source, "the source of '" + name + "'"); !p.empty()) return Error::invalid(p);
   SKL_TRY(HeaderSpan h, find_header(name, source));
   std::string doc;
   if (h.doc_open != std::string::npos) doc = first_line(source.substr(h.doc_open + 3, h.doc_close - h.doc_open - 3), 200);

@@ -112,9 +112,9 @@ Json code_error_json(const runtime::CodeError& e) {
 // Everything a trial's outcome depends on, hashed: the task record, the sources of every skill
 // the code can reach, the simulator's and the oracle's versions, what the runtime runs on (its
 // build, Python, numpy and scipy) and the run's settings.
-std::string cache_key(const format::Task& task, const std::map<std::string, std::string>& sources,
-                      const std::map<std::string, std::vector<std::string>>& calls, const std::string& skill_name,
-                      const TestOptions& o, const Tolerances& tol) {
+// The skills a task's code can reach: its own skill, the names the code uses, and what they call.
+std::set<std::string> reachable(const format::Task& task, const std::map<std::string, std::string>& sources,
+                                const std::map<std::string, std::vector<std::string>>& calls, const std::string& skill_name) {
   std::set<std::string> reach;
   std::vector<std::string> todo = referenced_names(task.code);
   todo.push_back(skill_name);
@@ -124,8 +124,16 @@ std::string cache_key(const format::Task& task, const std::map<std::string, std:
     if (!sources.count(n) || !reach.insert(n).second) continue;
     if (auto it = calls.find(n); it != calls.end()) todo.insert(todo.end(), it->second.begin(), it->second.end());
   }
+  return reach;
+}
+
+std::string cache_key(const format::Task& task, const std::map<std::string, std::string>& sources,
+                      const std::map<std::string, std::vector<std::string>>& calls, const std::string& skill_name,
+                      const TestOptions& o, const Tolerances& tol) {
+  // Each source by the hash of its bytes: exact, and a source that is not UTF-8 (which JSON
+  // cannot carry) is refused by run_tests with its file named, not by an exception here.
   Json skills = Json::object();
-  for (const auto& n : reach) skills[n] = sources.at(n);
+  for (const auto& n : reachable(task, sources, calls, skill_name)) skills[n] = format::sha256_hex(sources.at(n));
   static const std::string runtime = runtime::runtime_identity();
   Json key = {{"oracle", k_oracle_version},
               {"simulator", sim::k_simulator_version},
@@ -292,7 +300,8 @@ Result<TestRun> run_tests(Repo& repo, const TestOptions& o) {
     for (const auto& c : referenced_names(src))  // a skill passed as a value is a dependency too
       if (c != name && sources.count(c)) calls[name].push_back(c);
 
-  SKL_TRY(std::vector<TaskEntry> tasks, list_tasks(repo, o.tasks_rev.empty() ? run.commit : o.tasks_rev));
+  std::vector<std::string> unreadable;  // "tasks/<id>.json: …", each a task that cannot be tested
+  SKL_TRY(std::vector<TaskEntry> tasks, list_tasks(repo, o.tasks_rev.empty() ? run.commit : o.tasks_rev, &unreadable));
   // The skill a task belongs to, by id at the skills' revision (a rename keeps the id).
   for (auto& t : tasks)
     if (const SkillFile* f = skills.by_id(t.task.skill_id)) t.skill_name = f->meta.name;
@@ -345,6 +354,13 @@ Result<TestRun> run_tests(Repo& repo, const TestOptions& o) {
       if (static_cast<int>(i % static_cast<size_t>(o.shard_count)) == o.shard_index - 1) mine.push_back(scope[i]);
     scope = std::move(mine);
   }
+
+  // A skill source that is not UTF-8 cannot be run (Python refuses it) nor hashed into a record:
+  // the file is named before anything runs.
+  for (const TaskEntry* te : scope)
+    for (const auto& n : reachable(te->task, sources, calls, te->skill_name))
+      if (std::string p = format::utf8_problem(sources.at(n), "'" + format::skill_source_path(n) + "'"); !p.empty())
+        return Error::invalid(p, "fix the file and record it with 'skl edit " + n + " --file FILE'");
 
   // ---- the cache ----
   const std::string cache_dir = r.skl_dir + "test-cache/";
@@ -506,6 +522,23 @@ Result<TestRun> run_tests(Repo& repo, const TestOptions& o) {
       tr.pictures = {dir + "expected.png", dir + "actual.png"};
     }
   }
+  // A task record that does not read is not a task that passes: whatever skill it tests, it is an
+  // ERROR of the run (so the accept gate and CI see it), named by its file. One task asked for by
+  // id was found, so the others do not matter.
+  if (o.task.empty())
+    for (const std::string& problem : unreadable) {
+      TaskResult tr;
+      size_t json = problem.find(".json");
+      tr.task_id = problem.rfind("tasks/", 0) == 0 && json != std::string::npos ? problem.substr(6, json - 6) : problem;
+      tr.outcome = Outcome::error;
+      tr.reason = "the task record does not read: " + problem;
+      tr.trials = 1;
+      TrialResult trial;
+      trial.outcome = Outcome::error;
+      trial.reason = tr.reason;
+      tr.trial_results.push_back(std::move(trial));
+      run.results.push_back(std::move(tr));
+    }
   std::stable_sort(run.results.begin(), run.results.end(), [](const TaskResult& a, const TaskResult& b) {
     return a.skill != b.skill ? a.skill < b.skill : a.task_id < b.task_id;
   });
