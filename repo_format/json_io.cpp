@@ -89,6 +89,20 @@ Result<Json> parse_json(std::string_view text, std::string_view source) {
     // nlohmann's message: "[json.exception.parse_error.101] parse error at line 1, column 2: syntax error ..."
     auto colon = what.find(": ", what.find("parse error"));
     std::string detail = colon == std::string::npos ? what : what.substr(colon + 2);
+    // nlohmann quotes the bytes it last read, which may be the very bytes that are not UTF-8: an
+    // error message must be text (it goes into --json and test notes), so they become \xNN.
+    std::string text_detail;
+    for (size_t i = 0; i < detail.size();) {
+      if (size_t n = utf8_length(detail, i)) {
+        text_detail.append(detail, i, n);
+        i += n;
+      } else {
+        char b[8];
+        std::snprintf(b, sizeof b, "\\x%02x", static_cast<unsigned char>(detail[i++]));
+        text_detail += b;
+      }
+    }
+    detail = std::move(text_detail);
     return Error::invalid(std::string(source) + ": invalid JSON at " + line_column(text, e.byte == 0 ? 0 : e.byte - 1) +
                           ": " + detail);
   } catch (const Json::out_of_range&) {

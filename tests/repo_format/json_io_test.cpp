@@ -119,6 +119,13 @@ TEST(ParseJson, NumberOutOfRangeNamesPathLineAndColumn) {
   EXPECT_EQ(key.error().message, "k.json: $.a.b: the number '2e308' at line 1, column 14 is out of range");
 }
 
+TEST(ParseJson, AnErrorAboutBytesThatAreNotUtf8IsText) {
+  auto j = parse_json("{\"a\": \"x\xff\"}", "bad.json");
+  ASSERT_FALSE(j);
+  EXPECT_EQ(invalid_utf8_at(j.error().message), std::string_view::npos) << j.error().message;
+  EXPECT_NE(j.error().message.find("\\xff"), std::string::npos) << j.error().message;
+}
+
 TEST(Utf8, NamesTheFirstBadByteByLineAndColumn) {
   EXPECT_EQ(invalid_utf8_at("caf\xc3\xa9 \xf0\x9f\xa4\x96"), std::string_view::npos);
   EXPECT_EQ(utf8_problem("ok\n", "'skills/a.py'"), "");
