@@ -116,7 +116,7 @@ TEST(ParseJson, NumberOutOfRangeNamesPathLineAndColumn) {
   EXPECT_EQ(top.error().message, "t.json: $: the number '-1e400' at line 1, column 1 is out of range");
   auto key = parse_json("{\"a\": {\"b\": 2e308}}", "k.json");
   ASSERT_FALSE(key);
-  EXPECT_EQ(key.error().message, "k.json: $.a.b: the number '2e308' at line 1, column 14 is out of range");
+  EXPECT_EQ(key.error().message, "k.json: $.a.b: the number '2e308' at line 1, column 13 is out of range");
 }
 
 TEST(ParseJson, AnErrorAboutBytesThatAreNotUtf8IsText) {
