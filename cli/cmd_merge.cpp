@@ -18,8 +18,8 @@ int print_result(const engine::MergeResult& r, const MergeOptions& o) {
     const char* names[] = {"up_to_date", "fast_forward", "merged", "conflicts"};
     format::Json conflicts = format::Json::array();
     for (const auto& c : r.conflicts) conflicts.push_back({{"name", c.skill}, {"reason", c.reason}});
-    out(format::canonical({{"outcome", names[static_cast<int>(r.outcome)]}, {"commit", r.commit}, {"theirs", r.theirs},
-                           {"conflicts", conflicts}, {"changed_skills", r.changed_skills}}));
+    out_json({{"outcome", names[static_cast<int>(r.outcome)]}, {"commit", r.commit}, {"theirs", r.theirs},
+              {"conflicts", conflicts}, {"changed_skills", r.changed_skills}});
     return r.outcome == O::conflicts ? 1 : 0;
   }
   switch (r.outcome) {
@@ -68,7 +68,7 @@ void setup_merge(CLI::App& app) {
   cmd->add_flag("--continue", o->cont, "Finish a merge whose conflicts are all resolved");
   cmd->add_flag("--abort", o->abort, "Abandon a merge in progress (nothing was changed)");
   cmd->add_flag("--no-ff", o->no_ff, "Create a merge commit even when a fast-forward is possible");
-  cmd->add_option("-m,--message", o->message, "Text for the merge commit's body")->type_name("TEXT");
+  cmd->add_option("-m,--message", o->message, "Text for the merge commit's body")->type_name("TEXT")->check(utf8_text());
   cmd->add_flag("--json", o->json, "Print the outcome as JSON");
 }
 

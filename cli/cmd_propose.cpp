@@ -54,11 +54,11 @@ Result<LlmSession> start_session() {
   return LlmSession{std::move(client), std::move(rt), std::move(p)};
 }
 
-// A failed call: the service is the problem (unreachable, a refused key, an unknown model, an
-// answer that is not the protocol), so exit 3; nothing was committed.
+// A failed call, with what it means for the command: nothing was committed. The kind stays the
+// engine's (engine/llm.h: the service's failures are ErrorKind::environment, exit 3, as in every
+// other command that calls the LLM).
 Error call_error(const Error& e) {
   Error out = e;
-  out.kind = ErrorKind::environment;
   out.message = "the LLM call failed: " + e.message + "; nothing was committed";
   if (out.hint.empty()) out.hint = "check the LLM settings with 'skl doctor'";
   return out;
@@ -73,7 +73,7 @@ Result<std::string> chat(LlmSession& s, engine::LlmStep& step, const std::vector
   auto r = s.client.chat(req);
   std::signal(SIGINT, previous);
   if (!r) return r.error();
-  if (r->choices.empty()) return Error::failed("the model returned no answer");
+  if (r->choices.empty()) return Error::environment("the model returned no answer");
   step.exchanges.push_back({messages, r->choices.front(), r->call});
   return r->choices.front();
 }
@@ -131,12 +131,12 @@ std::string named(const prompts::ParsedHeader& h, const std::string& name) {
 void print_result(const ProposeOptions& o, const std::string& name, const std::string& header,
                   const engine::CommitResult& r, const std::string& transcript, const std::string& model) {
   if (o.json) {
-    out(format::canonical(format::Json{{"commit", r.commit},
-                                       {"subject", r.subject},
-                                       {"name", name},
-                                       {"header", header},
-                                       {"model", model},
-                                       {"transcript", transcript}}));
+    out_json(format::Json{{"commit", r.commit},
+                          {"subject", r.subject},
+                          {"name", name},
+                          {"header", header},
+                          {"model", model},
+                          {"transcript", transcript}});
     return;
   }
   out(header + "\n[" + short_oid(r.commit, 7) + "] " + r.subject + "\n");
@@ -164,7 +164,7 @@ int run_propose_from_file(const ProposeOptions& o) {
   auto r = engine::propose_skill(*repo, o.text, *text, o.message);
   if (!r) return report(r.error());
   print_warnings(*repo);
-  if (o.json) out("{\"commit\": \"" + r->commit + "\", \"subject\": \"" + json_escape(r->subject) + "\"}\n");
+  if (o.json) out_json(format::Json{{"commit", r->commit}, {"subject", r->subject}});
   else out("[" + short_oid(r->commit, 7) + "] " + r->subject + "\n");
   return 0;
 }
@@ -219,7 +219,7 @@ int run_propose_generate(const ProposeOptions& o) {
   bool interactive = !o.no_input && ::isatty(STDIN_FILENO) == 1;
   while (interactive) {
     std::string shown = header + "\n";
-    if (o.json) std::fprintf(stderr, "%s", shown.c_str());
+    if (o.json) note(header);
     else out(shown);
     auto choice = ask_line("[a]ccept, [r]efine, [e]dit, [q]uit? ");
     std::string c = choice ? *choice : "q";
@@ -334,7 +334,8 @@ void setup_propose(CLI::App& app) {
                           run_propose);
   cmd->add_option("TEXT", o->text,
                   "What the new skill does; with --header, the skill's NAME; with --refine, the change in words")
-      ->required();
+      ->required()
+      ->check(utf8_text());
   auto* header = cmd->add_option("--header", o->header, "Take the def line and docstring from FILE ('-' = stdin) instead of the LLM; TEXT is then the NAME")
                      ->type_name("FILE");
   auto* name = cmd->add_option("--name", o->name, "Name the new skill NAME instead of the name the LLM chose")->type_name("NAME");
@@ -342,7 +343,7 @@ void setup_propose(CLI::App& app) {
                      ->type_name("NAME");
   header->excludes(name)->excludes(refine);
   name->excludes(refine);
-  cmd->add_option("-m,--message", o->message, "Why this skill is proposed (the commit body; default: TEXT)")->type_name("TEXT");
+  cmd->add_option("-m,--message", o->message, "Why this skill is proposed (the commit body; default: TEXT)")->type_name("TEXT")->check(utf8_text());
   cmd->add_flag("--no-input", o->no_input, "Commit the generated header without asking, even in a terminal");
   cmd->add_flag("--json", o->json, "Print the new commit as JSON");
   cmd->footer(

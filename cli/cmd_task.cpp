@@ -88,8 +88,8 @@ int run_task_add(const TaskOptions& o) {
   print_warnings(*repo);
   sim::Account acc = sim::account_of(r->initial_scene, r->final_scene);
   if (o.json) {
-    out(format::canonical(format::Json{{"task", id}, {"skill", skill->name}, {"commit", c->commit}, {"subject", c->subject},
-                                       {"moved", acc.moved.size()}, {"checks", o.checks.size()}}) );
+    out_json(format::Json{{"task", id}, {"skill", skill->name}, {"commit", c->commit}, {"subject", c->subject},
+                          {"moved", acc.moved.size()}, {"checks", o.checks.size()}} );
     return 0;
   }
   out("[" + short_oid(c->commit, 7) + "] " + c->subject + "\n");
@@ -125,7 +125,7 @@ int run_task_list(const TaskOptions& o) {
   if (o.json) {
     format::Json a = format::Json::array();
     for (const auto& t : *tasks) a.push_back(task_json(t, false));
-    out(format::canonical(a));
+    out_json(a);
     return 0;
   }
   std::string text;
@@ -143,7 +143,7 @@ int run_task_show(const TaskOptions& o) {
   auto t = engine::find_task(*repo, o.id);
   if (!t) return report(t.error());
   if (o.json) {
-    out(format::canonical(task_json(*t, true)));
+    out_json(task_json(*t, true));
     return 0;
   }
   std::string text = "task " + t->task.id + " of " + (t->skill_name.empty() ? "(no skill)" : t->skill_name) + "\n";
@@ -177,7 +177,7 @@ int run_task_rm(const TaskOptions& o) {
   auto c = engine::remove_task(*repo, o.id, o.message);
   if (!c) return report(c.error());
   print_warnings(*repo);
-  if (o.json) out(format::canonical(format::Json{{"commit", c->commit}, {"subject", c->subject}}));
+  if (o.json) out_json(format::Json{{"commit", c->commit}, {"subject", c->subject}});
   else out("[" + short_oid(c->commit, 7) + "] " + c->subject + "\n");
   return 0;
 }
@@ -201,7 +201,7 @@ void setup_task(CLI::App& app) {
   auto* add = add_command(*task, "add", "Roll task code out, record its final scene and commit it as an accepted task", ao,
                           run_task_add);
   add->add_option("SKILL", ao->skill, "The skill the task tests")->required();
-  add->add_option("--instruction", ao->instruction, "What the task asks, in words")->required()->type_name("TEXT");
+  add->add_option("--instruction", ao->instruction, "What the task asks, in words")->required()->type_name("TEXT")->check(utf8_text());
   add->add_option("--scene", ao->scene, "A scene file, a saved scene's name or a spec such as \"3 red blocks\"")
       ->required()
       ->type_name("SCENE");
@@ -213,7 +213,7 @@ void setup_task(CLI::App& app) {
   add->add_option("--time-limit", ao->time_limit, "Wall-clock limit of the rollout in seconds (default: 120)")
       ->type_name("SEC")
       ->check(CLI::PositiveNumber);
-  add->add_option("-m,--message", ao->message, "Why: the commit body")->type_name("TEXT");
+  add->add_option("-m,--message", ao->message, "Why: the commit body")->type_name("TEXT")->check(utf8_text());
   add->add_flag("--json", ao->json, "Print the task id and the commit as JSON");
 
   auto lo = std::make_shared<TaskOptions>();
@@ -229,7 +229,7 @@ void setup_task(CLI::App& app) {
   auto ro = std::make_shared<TaskOptions>();
   auto* rm = add_command(*task, "rm", "Remove a task (one commit; 'skl undo' brings it back)", ro, run_task_rm);
   rm->add_option("ID", ro->id, "Task id or a unique prefix")->required();
-  rm->add_option("-m,--message", ro->message, "Why: the commit body")->type_name("TEXT");
+  rm->add_option("-m,--message", ro->message, "Why: the commit body")->type_name("TEXT")->check(utf8_text());
   rm->add_flag("--json", ro->json, "Print the commit as JSON");
 }
 
