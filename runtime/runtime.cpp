@@ -495,6 +495,11 @@ Result<std::uint64_t> Runtime::submit(const RolloutRequest& rq) {
     return Error{ErrorKind::invalid, "the time limit must be within (0, 86400] s", ""};
   if (rq.limits.memory_mb < 16 || rq.limits.memory_mb > (1u << 20))
     return Error{ErrorKind::invalid, "the memory limit must be within 16 MB..1 TB", ""};
+  // Python source is text: bytes that are not UTF-8 are refused here, naming the file, rather
+  // than sent as U+FFFD and run as something the user did not write.
+  if (auto why = format::utf8_problem(rq.task.code, rq.task.file); !why.empty()) return Error{ErrorKind::invalid, why, ""};
+  for (const Source& s : rq.skills)
+    if (auto why = format::utf8_problem(s.code, s.file); !why.empty()) return Error{ErrorKind::invalid, why, ""};
   Impl& m = *m_impl;
   std::uint64_t id = m.next_id++;
   Json skills = Json::object();

@@ -144,6 +144,22 @@ TEST(Runtime, QueriesAnsweredFromTheCachedStateAreTheSimulatorsAnswers) {
   EXPECT_EQ(a.warnings, b.warnings);
 }
 
+TEST(Runtime, SourceThatIsNotUtf8IsRefusedNamingItsFile) {
+  runtime::RolloutRequest rq;
+  rq.scene = two_blocks();
+  rq.task = {"", "task.py", "say('ok')\n"};
+  rq.skills = {skill("broken", "def broken():\n    return '\xff'\n")};
+  auto r = shared_runtime().run(rq);
+  ASSERT_FALSE(r) << "a skill that is not UTF-8 was run";
+  EXPECT_EQ(r.error().kind, ErrorKind::invalid);
+  EXPECT_NE(r.error().message.find("skills/broken.py"), std::string::npos) << r.error().message;
+  rq.skills.clear();
+  rq.task.code = "say('\xc3')\n";
+  r = shared_runtime().run(rq);
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().message.find("task.py"), std::string::npos) << r.error().message;
+}
+
 TEST(Runtime, ParsingHelpers) {
   auto& rt = shared_runtime();
   auto split = rt.parse("split",
