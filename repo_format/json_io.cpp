@@ -97,7 +97,7 @@ const Json& Fields::array(const char* key) const {
 
 void Fields::only(std::initializer_list<const char*> keys) const {
   for (const auto& [k, v] : m_j.items()) {
-    bool known = std::any_of(keys.begin(), keys.end(), [&](const char* a) { return k == a; });
+    bool known = std::any_of(keys.begin(), keys.end(), [&key = k](const char* a) { return key == a; });
     if (!known) fail_at(m_path + "." + k, "unknown field");
   }
 }
