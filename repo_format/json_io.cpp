@@ -11,20 +11,31 @@ std::string canonical(const Json& j) {
 }
 
 Result<Json> parse_json(std::string_view text, std::string_view source) {
-  try {
-    return Json::parse(text.begin(), text.end());
-  } catch (const Json::parse_error& e) {
-    // Turn the byte offset into line and column, which is what an editor shows.
-    size_t offset = std::min<size_t>(e.byte == 0 ? 0 : e.byte - 1, text.size());
+  // Turns a byte offset into line and column, which is what an editor shows.
+  auto at = [&](size_t offset) {
+    offset = std::min(offset, text.size());
     size_t line = 1 + std::count(text.begin(), text.begin() + static_cast<long>(offset), '\n');
     size_t last_nl = text.rfind('\n', offset == 0 ? 0 : offset - 1);
     size_t column = (last_nl == std::string_view::npos || offset == 0) ? offset + 1 : offset - last_nl;
+    return std::string(source) + ": invalid JSON at line " + std::to_string(line) + ", column " + std::to_string(column);
+  };
+  try {
+    return Json::parse(text.begin(), text.end());
+  } catch (const Json::parse_error& e) {
     std::string what = e.what();
     // nlohmann's message: "[json.exception.parse_error.101] parse error at line 1, column 2: syntax error ..."
     auto colon = what.find(": ", what.find("parse error"));
     std::string detail = colon == std::string::npos ? what : what.substr(colon + 2);
-    return Error::invalid(std::string(source) + ": invalid JSON at line " + std::to_string(line) +
-                          ", column " + std::to_string(column) + ": " + detail);
+    return Error::invalid(at(e.byte == 0 ? 0 : e.byte - 1) + ": " + detail);
+  } catch (const Json::out_of_range& e) {
+    // A number no double holds ("1e999"): "[json.exception.out_of_range.406] number overflow parsing '1e999'".
+    // The exception has no offset; the number's text does, at its first occurrence.
+    std::string what = e.what();
+    size_t q = what.find('\'');
+    std::string number = q == std::string::npos ? "" : what.substr(q + 1, what.rfind('\'') - q - 1);
+    size_t pos = number.empty() ? std::string_view::npos : text.find(number);
+    return Error::invalid((pos == std::string_view::npos ? std::string(source) + ": invalid JSON" : at(pos)) +
+                          ": the number " + (number.empty() ? "" : number + " ") + "is out of range");
   }
 }
 

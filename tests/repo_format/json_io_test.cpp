@@ -103,6 +103,18 @@ TEST(ParseJson, EmptyText) {
   EXPECT_EQ(j.error().message.rfind("empty.json: invalid JSON at line 1, column 1: ", 0), 0u) << j.error().message;
 }
 
+// Found by tests/fuzz/fuzz_scene (corpus/scene/number-out-of-range.json): nlohmann throws
+// out_of_range, not parse_error, for a number no double holds, and it escaped as an internal error.
+TEST(ParseJson, NumberOutOfRangeIsAnErrorNamingSourceLineAndColumn) {
+  auto j = parse_json("{\"objects\": [\n  {\"size\": [1e999, 1, 1]}]}", "scenes/big.json");
+  ASSERT_FALSE(j);
+  EXPECT_EQ(j.error().kind, ErrorKind::invalid);
+  EXPECT_EQ(j.error().message, "scenes/big.json: invalid JSON at line 2, column 13: the number 1e999 is out of range");
+  auto neg = parse_json("-1e400", "n.json");
+  ASSERT_FALSE(neg);
+  EXPECT_EQ(neg.error().message, "n.json: invalid JSON at line 1, column 1: the number -1e400 is out of range");
+}
+
 TEST(Fields, AccessorsNameTheJsonPath) {
   Json j = {{"s", 1}, {"n", "x"}, {"i", 1.5}, {"b", "no"}, {"o", 3}, {"a", {}}};
   Fields f(j, "$.thing");
