@@ -283,6 +283,8 @@ Result<std::vector<CassetteEntry>> load_cassette(const std::string& path, bool m
     } catch (const Json::parse_error& e) {
       return Error::invalid(at + ": not valid JSON at column " + std::to_string(e.byte) +
                             " (a cassette has one JSON object per line)");
+    } catch (const Json::out_of_range&) {  // a number no double holds, such as 1e999
+      return Error::invalid(at + ": not valid JSON: a number is out of range");
     }
     if (!j.is_object()) return Error::invalid(at + ": expected a JSON object, got " + format::type_name(j));
     auto field = [&](const char* key, bool (Json::*is)() const noexcept, const char* type) -> Result<Json> {

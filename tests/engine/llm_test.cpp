@@ -739,5 +739,18 @@ TEST_F(LlmCassetteTest, AMalformedCassetteNamesFileAndLine) {
   EXPECT_EQ(answer->choices, m_recorded_chat[0]);
 }
 
+// Found by tests/fuzz/fuzz_cassette (corpus/cassette/number-out-of-range.jsonl): nlohmann throws
+// out_of_range, not parse_error, for 1e999, and it escaped the cassette reader.
+TEST_F(LlmCassetteTest, ANumberOutOfRangeNamesFileAndLine) {
+  skl::testing::write_file(cassette(), "\n{\"endpoint\": \"chat/completions\", \"request\": {\"n\": 1e999}, \"response\": {}}\n");
+  LlmConfig c = config();
+  c.provider = "replay";
+  c.cassette = cassette();
+  auto r = LlmClient::create(c);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.error().kind, ErrorKind::invalid);
+  EXPECT_EQ(r.error().message, cassette() + ":2: not valid JSON: a number is out of range");
+}
+
 }  // namespace
 }  // namespace skl::engine
