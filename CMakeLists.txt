@@ -20,6 +20,26 @@ if(SKL_WERROR)
   add_compile_options(-Werror)
 endif()
 
+# Sanitizer build (scripts/run.sh sanitize, docs/TESTING.md): ASan and UBSan over everything,
+# every UBSan finding fatal so a test cannot pass over one.
+option(SKL_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+if(SKL_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+# Fuzz targets (tests/fuzz, scripts/fuzz.sh): libFuzzer needs clang. Every library is instrumented
+# for coverage and built with ASan and UBSan; only the targets link libFuzzer's main.
+option(SKL_FUZZ "Build the libFuzzer targets of tests/fuzz (clang only)" OFF)
+if(SKL_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "SKL_FUZZ=ON needs clang (libFuzzer): configure with -DCMAKE_CXX_COMPILER=clang++-14")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
+                      -Wno-missing-field-initializers)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBGIT2 REQUIRED IMPORTED_TARGET libgit2>=1.5)
 pkg_check_modules(SQLITE3 REQUIRED IMPORTED_TARGET sqlite3)
@@ -39,3 +59,6 @@ add_subdirectory(bench)
 
 enable_testing()
 add_subdirectory(tests)
+if(SKL_FUZZ)
+  add_subdirectory(tests/fuzz)
+endif()

@@ -18,6 +18,10 @@ packages=(
   googletest libgtest-dev git lighttpd man-db
   # skl test's JUnit output is validated against a schema (xmllint); TAP is parsed with perl's TAP::Parser
   libxml2-utils perl
+  # scripts/fuzz.sh and its smoke test: clang 14, libFuzzer and the sanitizer runtimes (Debian keeps
+  # them in libclang-rt-14-dev), llvm-symbolizer (llvm-14) for readable stacks. scripts/run.sh
+  # sanitize uses g++'s libasan and libubsan, which come with g++.
+  clang-14 libclang-rt-14-dev llvm-14
 )
 
 missing=()
