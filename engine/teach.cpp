@@ -73,6 +73,11 @@ Turn turn_from(const Json& j) {
     t.candidates.push_back({c.at("skill_source").get<std::string>(), c.at("task_code").get<std::string>(),
                             rollout_from(c.at("rollout")), c.at("bug_fix").get<std::string>()});
   t.chosen = j.at("chosen").get<int>();
+  // Every reader shows a turn by its chosen candidate (Turn::current()); a fetched session is a
+  // stranger's bytes, so an index past the candidates is a bad record, not a broken invariant.
+  if (t.chosen < 0 || static_cast<size_t>(t.chosen) >= t.candidates.size())
+    format::fail_at("$.chosen", std::to_string(t.chosen) + " is not the index of one of the turn's " +
+                                    std::to_string(t.candidates.size()) + " candidates");
   for (const auto& p : j.at("prior"))
     t.prior.push_back({p.at("task").get<std::string>(), p.at("instruction").get<std::string>(), p.at("skill").get<std::string>(),
                        p.at("result").get<std::string>(), p.at("reason").get<std::string>()});
