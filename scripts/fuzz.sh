@@ -6,7 +6,7 @@
 #   scripts/fuzz.sh [SECONDS] [TARGET...]      e.g. scripts/fuzz.sh 30 scene task
 #
 # Environment: SKL_FUZZ_BUILD_DIR (default build-fuzz), SKL_FUZZ_RUNS (stop each target after this
-# many runs instead, for a smoke test), SKL_FUZZ_CXX (default clang++-14).
+# many runs instead, for a smoke test), SKL_FUZZ_SEED (libFuzzer's -seed), SKL_FUZZ_CXX (default clang++-14).
 # The corpus libFuzzer grows lives in BUILD/fuzz-corpus/<target>/ and is kept between runs; crash
 # inputs go to BUILD/fuzz-crashes/<target>/. The committed inputs of tests/fuzz/corpus/<target>/
 # (hand-made seeds and the inputs of crashes found and fixed) are run first, every time.
@@ -51,6 +51,8 @@ for t in "${targets[@]}"; do
   [ -d "tests/fuzz/corpus/$t" ] && inputs+=("tests/fuzz/corpus/$t")
   limit=(-max_total_time="$seconds")
   [ -n "${SKL_FUZZ_RUNS:-}" ] && limit=(-runs="$SKL_FUZZ_RUNS")
+  # A fixed seed (the smoke test's) makes the mutations the same on every run.
+  [ -n "${SKL_FUZZ_SEED:-}" ] && limit+=(-seed="$SKL_FUZZ_SEED")
   log="$build/fuzz-$t.log"
   echo "fuzz: $t for ${SKL_FUZZ_RUNS:+$SKL_FUZZ_RUNS runs}${SKL_FUZZ_RUNS:-$seconds s}" >&2
   set +e

@@ -54,6 +54,9 @@ struct Fnv {
 
 }  // namespace
 
+// Longer than any straight motion of a UR5-sized arm (its reach is under 1 m).
+constexpr double k_max_line_m = 5.0;
+
 struct World::Impl {
   Settings settings;
   format::Scene scene;  // the initial record
@@ -289,6 +292,11 @@ struct World::Impl {
   // ---- planning of motions (nothing moves until the whole motion is known to be feasible) -----
   Result<std::vector<Joints>> plan_line(const Pose& from, const Pose& to, int& samples) {
     double len = norm(to.p - from.p), ang = quat_angle(from.q, to.q);
+    // No target this far can be reached, and the number of samples must fit an int (a line of
+    // 1e300 m was undefined behaviour, found by fuzzing the world link).
+    if (!(len <= k_max_line_m))
+      return Error{ErrorKind::failed, "cannot move in a straight line from " + fmt3(from.p) + " to " + fmt3(to.p) +
+                                          ": the target is out of the arm's reach", "give a pose within the workspace"};
     samples = std::max(2, static_cast<int>(std::max(len / 0.002, ang / 0.01)) + 1);
     std::vector<Joints> qs;
     Joints seed = q;

@@ -9,7 +9,9 @@ seconds=${SKL_FUZZ_SMOKE_SEC:-4}
 # (which sees paths relative to the build dir) serves a fresh one from the same entries.
 build="$SKL_SOURCE_DIR/build-fuzz"
 set +e
-SKL_FUZZ_BUILD_DIR="$build" bash "$SKL_SOURCE_DIR/scripts/fuzz.sh" "$seconds" >"$SANDBOX/out" 2>"$SANDBOX/err"
+# A fixed seed: the smoke test mutates the same way on every run, so a finding shows as the same
+# failure again, not as a test that fails now and then (scripts/fuzz.sh without it explores).
+SKL_FUZZ_SEED=${SKL_FUZZ_SEED:-1} SKL_FUZZ_BUILD_DIR="$build" bash "$SKL_SOURCE_DIR/scripts/fuzz.sh" "$seconds" >"$SANDBOX/out" 2>"$SANDBOX/err"
 rc=$?
 set -e
 cat "$SANDBOX/out"

@@ -5,6 +5,7 @@
 // rest the source. Any input gives a value or an Error; a header skill_header finds can replace
 // the header of its own source, and the result still has that function's header.
 #include "engine/skills.h"
+#include "repo_format/json_io.h"
 #include "repo_format/records.h"
 #include "tests/fuzz/fuzz_support.h"
 
@@ -26,7 +27,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, size_t size) {
   auto any = engine::check_skill_source(name, source, false);
   if (doc) SKL_FUZZ_REQUIRE(any, name);
   auto header = engine::skill_header(source, name);
-  SKL_FUZZ_REQUIRE(header.ok() == any.ok() || source.find('\0') != std::string::npos, name + "\n" + source);
+  // check_skill_source also refuses bytes that are not UTF-8; skill_header only reads the header.
+  SKL_FUZZ_REQUIRE(header.ok() == any.ok() || source.find('\0') != std::string::npos ||
+                       format::invalid_utf8_at(source) != std::string_view::npos,
+                   name + "\n" + source);
   if (header) {
     SKL_FUZZ_REQUIRE(!header->empty() && header->back() == '\n', *header);
     auto replaced = engine::replace_header(source, name, *header);

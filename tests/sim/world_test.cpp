@@ -37,6 +37,21 @@ World make(const format::Scene& s) {
 double xy_error(Vec3 a, Vec3 b) { return std::hypot(a.x - b.x, a.y - b.y); }
 double yaw_error_deg(double a, double b) { return std::abs(deg(wrap_angle(a - b))); }
 
+// Found by tests/fuzz/fuzz_world_link (corpus/world_link/far-straight-line): a straight-line
+// target 1e300 m away overflowed the sample count. Now an error naming the target; nothing moves.
+TEST(World, AStraightLineFarOutOfReachIsAnErrorAndNothingMoves) {
+  format::Scene s;
+  s.objects = {block("a", 0.5, 0.0)};
+  World w = make(s);
+  Joints before = w.joints();
+  for (double far : {1e300, -1e300, 1e6}) {
+    Status st = w.move_end_effector_to(Pose{{far, 0, 0.2}, {0, 0, 0, 1}}, /*straight_line=*/true);
+    ASSERT_FALSE(st);
+    EXPECT_NE(st.error().message.find("out of the arm's reach"), std::string::npos) << st.error().message;
+    EXPECT_EQ(w.joints(), before);
+  }
+}
+
 TEST(World, PickAndPlaceOfA4cmCubeLandsWithin2mmAnd1Degree) {
   format::Scene s;
   s.objects = {block("cube", 0.40, -0.20, {0.04, 0.04, 0.04}, 0.3), block("other", 0.55, -0.30)};
