@@ -613,6 +613,9 @@ Result<RolloutResult> interpret(const Json& z, const format::Scene& scene,
     // What the simulator process saw of the code's end outranks what the code says of it.
     int code_sig = code.value("signal", 0), code_exit = code.value("exit_code", 0);
     double code_cpu_ms = std::max(code.value("cpu_ms", 0.0), code.value("report_cpu_ms", 0.0));
+    // /proc/<pid>/stat counts CPU time in clock ticks, RLIMIT_CPU on the exact runtime: SIGXCPU at
+    // 2 s can read 1.99 s there.
+    constexpr double k_stat_tick_ms = 10;
     double code_ms = code.value("report_ms", -1.0) >= 0 ? code.value("report_ms", 0.0) : code.value("wall_ms", 0.0);
     bool limit_reported = r.error && r.error->kind == "limit";
     if (code.value("timed_out", false) || timed_out) {
@@ -640,7 +643,7 @@ Result<RolloutResult> interpret(const Json& z, const format::Scene& scene,
       }
       if (e.frames.empty()) e.frames = fault_frames(fault, user_files);
       r.error = e;
-    } else if (code_cpu_ms >= 1000 * cpu_limit_sec && !limit_reported) {
+    } else if (code_cpu_ms >= 1000 * cpu_limit_sec - k_stat_tick_ms * 2 && !limit_reported) {
       r.error = cpu_limit();  // SIGXCPU came, and the code's own handler turned it into something else
     } else if (code_ms >= 1000 * limits.wall_sec && limits.wall_sec > 0 && !limit_reported) {
       r.error = wall_limit();  // the alarm came, and the code's own handler turned it into something else

@@ -260,7 +260,7 @@ Served serve(sim::World& world, int fd, const ServeOptions& o) {
   Served out;
   int flags = ::fcntl(fd, F_GETFL);
   ::fcntl(fd, F_SETFL, flags | O_NONBLOCK);
-  auto start = Clock::now();
+  auto start = o.start == Clock::time_point{} ? Clock::now() : o.start;
   auto since = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
   bool aborted = false, killed = false;
   auto kill_code = [&](int sig) {

@@ -12,6 +12,7 @@
 
 #include <sys/types.h>
 
+#include <chrono>
 #include <cstdint>
 #include <stdexcept>
 #include <string>
@@ -98,6 +99,9 @@ struct ServeOptions {
   double kill_after_sec = 0;   // then SIGKILL; 0: never
   bool stop_at_ready = false;  // warm-up: return when the code process says it is ready
   int code_stat_fd = -1;       // /proc/<code_pid>/stat, opened before confinement: its CPU time
+  // When the code process was told to start (its own wall-clock alarm runs from then): the origin
+  // of the deadlines and of wall_ms and report_ms. Default: when serve() begins.
+  std::chrono::steady_clock::time_point start{};
 };
 
 struct Served {
