@@ -190,7 +190,11 @@ Reply dispatch(sim::World& w, const Call& c) {
       return flag_reply(*r);
     }
     case Op::activate: return flag_reply(w.activate_end_effector().has_value());
-    case Op::release: w.release_end_effector(); return Reply{};
+    case Op::release: {
+      auto s = w.release_end_effector();
+      if (!s) return robot_error(s.error().message);
+      return Reply{};
+    }
     case Op::check_grasp: return flag_reply(w.check_grasp());
     case Op::time: return values({w.time()});
     case Op::state: {

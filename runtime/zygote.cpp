@@ -329,6 +329,10 @@ double cpu_ms_of(const rusage& ru) {
   double t1 = now_ms();
   if (!world) abandon({{"setup_error", world.error().message}}, 72);
   Json go = {{"body", rq.body}, {"memory_mb", rq.memory_mb}, {"cpu_sec", rq.cpu_sec}, {"cache_queries", rq.cache_queries}};
+  // The code's wall-clock alarm starts when it reads this: so do the simulator process's deadlines
+  // and its measure of the code's time (a limit the code's own handler swallowed is recognised by
+  // it having run that long).
+  auto handed_at = std::chrono::steady_clock::now();
   bool handed = code_ready && link::answer_ready(link_fd, go.dump(-1, ' ', false, Json::error_handler_t::replace));
   // This process runs no Python, but it reads what the code sends: confined too, with room for
   // the world. It may signal its code process (no signal scope), nothing else.
@@ -344,6 +348,7 @@ double cpu_ms_of(const rusage& ru) {
   so.code_stat_fd = code_stat_fd;
   so.abort_after_sec = rq.wall_sec + 0.5;  // the runner's own alarm came first; this one the code cannot catch
   so.kill_after_sec = rq.wall_sec + 1.0;
+  so.start = handed_at;
   link::Served served;
   if (handed) served = link::serve(*world, link_fd, so);
   ::close(link_fd);
@@ -374,9 +379,13 @@ double cpu_ms_of(const rusage& ru) {
   out["phases_ms"] = {{"warm_up", rq.warm_up_ms}, {"waited", rq.waited_ms}, {"request", t0 - start_ms},
                       {"world", t1 - t0},         {"confine", t2 - t1},      {"runner", t3 - t2},
                       {"end_abs", now_ms()}};
+  // What still moves when the code ends (a tower its last motion knocked over) comes to rest
+  // before the final scene is read.
+  Status settled = world->settle();
   // The code may have left suction on with an object held: what it holds is part of the scene.
   out["final_scene"] = format::to_json(world->scene());
   out["warnings"] = world->warnings();
+  if (!settled) out["warnings"].push_back(settled.error().message);
   out["grasped"] = world->grasped();
   out["sim_time"] = world->time();
   if (rq.trajectory) out["trajectory"] = trajectory_json(world->trajectory());

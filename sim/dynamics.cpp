@@ -1,8 +1,7 @@
-// Contact model from SIMBODY-NOTES.md (measured on this machine): block-block contact is elastic
-// foundation between triangle meshes; block-table contact is Simbody's brick/half-space penalty;
-// cylinders touch the table through their mesh. Brick-brick and brick-mesh pairs have no tracker
-// in Simbody 3.7 (silently ignored), and each block's mesh shares a clique with the table so the
-// table is not counted twice for a block.
+// The only file that includes Simbody: free bodies under gravity and a ForceField, integrated by
+// SemiExplicitEulerIntegrator at a fixed step (contact forces are stiff and switch on and off; a
+// fixed step keeps the cost per simulated second known and the result independent of error
+// estimates). The contact model and its measurements: sim/NOTATION.md, docs/ARCHITECTURE.md.
 #include "sim/dynamics.h"
 
 #include <Simbody.h>
@@ -10,80 +9,85 @@
 namespace skl::sim {
 
 namespace {
-constexpr double k_mesh_stiffness = 3e4;      // Pa; / thickness = 3e7 Pa/m (notes: 1.5e7-5e7)
-constexpr double k_mesh_thickness = 1e-3;     // m
-constexpr double k_table_stiffness = 1.2e4;   // brick corner penalty, N/m (notes)
-constexpr double k_dissipation = 20;          // s/m, Hunt-Crossley
-constexpr double k_mesh_edge = 0.02;          // m: coarser meshes are faster and still stack
-constexpr double k_transition_velocity = 1e-3;  // m/s: 1e-2 lets towers creep (notes)
 
 SimTK::Transform to_simtk(const IslandBody& b) {
   return SimTK::Transform(SimTK::Rotation(SimTK::Quaternion(b.q[3], b.q[0], b.q[1], b.q[2])),
                           SimTK::Vec3(b.p[0], b.p[1], b.p[2]));
 }
+
+void read_bodies(const SimTK::State& s, const std::vector<SimTK::MobilizedBody::Free>& mobods,
+                 std::vector<IslandBody>& out) {
+  for (size_t i = 0; i < out.size(); ++i) {
+    const SimTK::Transform& X = mobods[i].getBodyTransform(s);
+    SimTK::Quaternion q = X.R().convertRotationToQuaternion();
+    out[i].p = {X.p()[0], X.p()[1], X.p()[2]};
+    out[i].q = {q[1], q[2], q[3], q[0]};
+    const SimTK::SpatialVec& V = mobods[i].getBodyVelocity(s);
+    out[i].w = {V[0][0], V[0][1], V[0][2]};
+    out[i].v = {V[1][0], V[1][1], V[1][2]};
+  }
+}
+
+// Simbody's side of the ForceField: reads the bodies from the state, asks the field, applies.
+class FieldForce : public SimTK::Force::Custom::Implementation {
+ public:
+  FieldForce(ForceField& field, const std::vector<SimTK::MobilizedBody::Free>& mobods, std::vector<IslandBody>& scratch)
+      : m_field(field), m_mobods(mobods), m_scratch(scratch) {}
+  void calcForce(const SimTK::State& s, SimTK::Vector_<SimTK::SpatialVec>& body_forces, SimTK::Vector_<SimTK::Vec3>&,
+                 SimTK::Vector&) const override {
+    read_bodies(s, m_mobods, m_scratch);
+    m_out.assign(m_scratch.size(), {});
+    m_field.forces(s.getTime(), m_scratch, m_out);
+    for (size_t i = 0; i < m_mobods.size(); ++i) {
+      const auto& f = m_out[i];
+      body_forces[m_mobods[i].getMobilizedBodyIndex()] +=
+          SimTK::SpatialVec(SimTK::Vec3(f[0], f[1], f[2]), SimTK::Vec3(f[3], f[4], f[5]));
+    }
+  }
+  SimTK::Real calcPotentialEnergy(const SimTK::State&) const override { return 0; }
+
+ private:
+  ForceField& m_field;
+  const std::vector<SimTK::MobilizedBody::Free>& m_mobods;
+  std::vector<IslandBody>& m_scratch;
+  mutable std::vector<std::array<double, 6>> m_out;
+};
+
 }  // namespace
 
 struct Island::Impl {
   SimTK::MultibodySystem system;
   SimTK::SimbodyMatterSubsystem matter{system};
   SimTK::GeneralForceSubsystem forces{system};
-  SimTK::ContactTrackerSubsystem tracker{system};
-  SimTK::CompliantContactSubsystem contact{system, tracker};
   std::vector<SimTK::MobilizedBody::Free> bodies;
-  std::unique_ptr<SimTK::SemiExplicitEuler2Integrator> integ;
+  std::vector<IslandBody> scratch, after;
+  ForceField* field = nullptr;
+  double step = 0;
+  std::unique_ptr<SimTK::SemiExplicitEulerIntegrator> integ;
 };
 
-Island::Island(const std::vector<IslandBody>& in, const IslandSettings& settings) : m_impl(std::make_unique<Impl>()) {
+Island::Island(const std::vector<IslandBody>& in, ForceField& field, double step) : m_impl(std::make_unique<Impl>()) {
   using namespace SimTK;
   Impl& m = *m_impl;
+  m.field = &field;
+  m.step = step;
+  m.scratch = in;
+  m.after = in;
   Force::UniformGravity(m.forces, m.matter, Vec3(0, 0, -9.81));
-  m.contact.setTransitionVelocity(k_transition_velocity);
-
-  ContactSurface table(ContactGeometry::HalfSpace(),
-                       ContactMaterial(k_table_stiffness, k_dissipation, settings.table_friction,
-                                       settings.table_friction * 5 / 7));
-  std::vector<ContactCliqueId> cliques;
-  for (size_t i = 0; i < in.size(); ++i) {
-    const IslandBody& b = in[i];
+  for (const IslandBody& b : in) {
     Vec3 h(b.size[0] / 2, b.size[1] / 2, b.size[2] / 2);
-    double mus = b.friction, mud = b.friction * 5 / 7;
-    MassProperties mp = !b.cylinder
-                            ? MassProperties(b.mass, Vec3(0), UnitInertia::brick(h))
-                            : MassProperties(b.mass, Vec3(0), UnitInertia::cylinderAlongZ(h[0], h[2]));
-    Body::Rigid body(mp);
-    int resolution = std::max(1, static_cast<int>(std::max(h[0], std::max(h[1], h[2])) * 2 / k_mesh_edge + 0.5) - 1);
-    ContactMaterial mesh_material(k_mesh_stiffness, k_dissipation, mus, mud);
-    if (!b.cylinder) {
-      body.addContactSurface(Transform(), ContactSurface(ContactGeometry::Brick(h),
-                                                         ContactMaterial(k_table_stiffness, k_dissipation, mus, mud)));
-      ContactCliqueId clique = ContactSurface::createNewContactClique();
-      cliques.push_back(clique);
-      ContactSurface mesh(ContactGeometry::TriangleMesh(PolygonalMesh::createBrickMesh(h, resolution)), mesh_material,
-                          k_mesh_thickness);
-      mesh.joinClique(clique);
-      body.addContactSurface(Transform(), mesh);
-    } else {
-      int sides = std::max(12, static_cast<int>(2 * Pi * h[0] / k_mesh_edge));
-      (void)sides;
-      body.addContactSurface(Transform(), ContactSurface(ContactGeometry::TriangleMesh(PolygonalMesh::createCylinderMesh(
-                                                             UnitVec3(ZAxis), h[0], h[2], resolution)),
-                                                         mesh_material, k_mesh_thickness));
-    }
-    m.bodies.emplace_back(m.matter.Ground(), Transform(), body, Transform());
+    MassProperties mp = !b.cylinder ? MassProperties(b.mass, Vec3(0), UnitInertia::brick(h))
+                                    : MassProperties(b.mass, Vec3(0), UnitInertia::cylinderAlongZ(h[0], h[2]));
+    m.bodies.emplace_back(m.matter.Ground(), Transform(), Body::Rigid(mp), Transform());
   }
-  for (ContactCliqueId c : cliques) table.joinClique(c);
-  // HalfSpace's interior is x > 0 of its frame: turn x to -z and put the surface at the table top.
-  m.matter.Ground().updBody().addContactSurface(Transform(Rotation(Pi / 2, YAxis), Vec3(0, 0, settings.table_z)), table);
-
+  Force::Custom(m.forces, new FieldForce(field, m.bodies, m.scratch));
   State state = m.system.realizeTopology();
   for (size_t i = 0; i < in.size(); ++i) {
     m.bodies[i].setQToFitTransform(state, to_simtk(in[i]));
     const IslandBody& b = in[i];
     m.bodies[i].setUToFitVelocity(state, SpatialVec(Vec3(b.w[0], b.w[1], b.w[2]), Vec3(b.v[0], b.v[1], b.v[2])));
   }
-  m.integ = std::make_unique<SemiExplicitEuler2Integrator>(m.system);
-  m.integ->setAccuracy(1e-3);
-  m.integ->setConstraintTolerance(1e-4);
+  m.integ = std::make_unique<SemiExplicitEulerIntegrator>(m.system, step);
   m.integ->setAllowInterpolation(false);
   m.integ->initialize(state);
 }
@@ -91,8 +95,14 @@ Island::Island(const std::vector<IslandBody>& in, const IslandSettings& settings
 Island::~Island() = default;
 
 void Island::advance_to(double duration) {
-  // stepTo returns at once right after initialize(); loop until the time is reached.
-  while (m_impl->integ->getTime() < duration - 1e-12) m_impl->integ->stepTo(duration);
+  Impl& m = *m_impl;
+  while (m.integ->getTime() < duration - 1e-12) {
+    m.integ->stepTo(m.integ->getTime() + m.step);
+    const SimTK::State& s = m.integ->getState();
+    m.system.realize(s, SimTK::Stage::Velocity);
+    read_bodies(s, m.bodies, m.after);
+    m.field->after_step(s.getTime(), m.after);
+  }
 }
 
 double Island::time() const { return m_impl->integ->getTime(); }
@@ -100,15 +110,7 @@ double Island::time() const { return m_impl->integ->getTime(); }
 void Island::read(std::vector<IslandBody>& out) const {
   const SimTK::State& s = m_impl->integ->getState();
   m_impl->system.realize(s, SimTK::Stage::Velocity);
-  for (size_t i = 0; i < out.size(); ++i) {
-    const SimTK::Transform& X = m_impl->bodies[i].getBodyTransform(s);
-    SimTK::Quaternion q = X.R().convertRotationToQuaternion();
-    out[i].p = {X.p()[0], X.p()[1], X.p()[2]};
-    out[i].q = {q[1], q[2], q[3], q[0]};
-    const SimTK::SpatialVec& V = m_impl->bodies[i].getBodyVelocity(s);
-    out[i].w = {V[0][0], V[0][1], V[0][2]};
-    out[i].v = {V[1][0], V[1][1], V[1][2]};
-  }
+  read_bodies(s, m_impl->bodies, out);
 }
 
 long Island::steps() const { return m_impl->integ->getNumStepsTaken(); }

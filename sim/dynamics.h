@@ -1,7 +1,8 @@
 // Internal to sim/: one Simbody system for the awake bodies of a world (an "island"). Built from
-// plain data, stepped, read back. Simbody's headers stay in dynamics.cpp, which is compiled as
-// C++17: Simbody 3.7's id types have ambiguous operator== under C++20's rewritten comparisons,
-// so this header is plain C++17 too (no sim/math.h).
+// plain data, stepped at a fixed step, read back. Contact is not Simbody's: every force but
+// gravity comes from a ForceField (sim/contact.cpp), asked at every step. Simbody's headers stay
+// in dynamics.cpp, which is compiled as C++17: Simbody 3.7's id types have ambiguous operator==
+// under C++20's rewritten comparisons, so this header is plain C++17 too (no sim/math.h).
 #pragma once
 
 #include <array>
@@ -20,20 +21,28 @@ struct IslandBody {
   std::array<double, 3> v{}, w{};  // linear velocity of the centre, angular velocity, in W
 };
 
-struct IslandSettings {
-  double table_z = -0.001;  // m, the table top
-  double table_friction = 0.7;
+// Forces on the island's bodies other than gravity.
+class ForceField {
+ public:
+  virtual ~ForceField() = default;
+  // out[k] = {torque about body k's centre, force at its centre}, in W; `bodies` are the states
+  // at time t (since the island was built).
+  virtual void forces(double t, const std::vector<IslandBody>& bodies, std::vector<std::array<double, 6>>& out) = 0;
+  // After every step, with the states at its end.
+  virtual void after_step(double t, const std::vector<IslandBody>& bodies) = 0;
 };
 
 class Island {
  public:
-  // Builds the system: the table (a half-space), each body free, with gravity.
-  Island(const std::vector<IslandBody>& bodies, const IslandSettings& settings);
+  // Builds the system: each body free, with gravity and `field`'s forces (which must outlive the
+  // island), integrated by semi-explicit Euler at a fixed step of `step` seconds.
+  Island(const std::vector<IslandBody>& bodies, ForceField& field, double step);
   ~Island();
   Island(const Island&) = delete;
   Island& operator=(const Island&) = delete;
 
-  // Integrates until `duration` seconds after the island was built.
+  // Integrates until `duration` seconds after the island was built (a whole number of steps: the
+  // last step may end up to one step later).
   void advance_to(double duration);
   double time() const;
   // Poses and velocities of the bodies now, in the order given.

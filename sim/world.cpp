@@ -7,6 +7,7 @@
 #include <functional>
 #include <set>
 
+#include "sim/contact.h"
 #include "sim/dynamics.h"
 
 namespace skl::sim {
@@ -15,8 +16,13 @@ namespace {
 
 constexpr double k_contact_tol = 1.5e-3;    // m: the cup "touches" within this of a surface
 constexpr double k_touch_margin = 2e-3;     // m: bodies this close count as touching (wake together)
-constexpr double k_collision_check_dt = 0.01;  // s between arm collision checks during a motion
-constexpr double k_warn_penetration = 1e-3;    // m: held object pushing into another
+constexpr double k_collision_check_dt = 0.01;  // s: a motion's tick (waking, protective stops)
+constexpr double k_wake_margin = 0.01;      // m: what the arm may reach within a tick wakes first
+constexpr double k_step = 2e-4;             // s: the integrator's fixed step
+constexpr double k_runaway_speed = 20;      // m/s: the watchdog
+constexpr double k_lost_m = 20;             // m from the robot: the watchdog
+constexpr double k_big = 1e300;
+constexpr double k_link_friction = 0.5;
 
 std::string fmt3(Vec3 p) {
   char buf[96];
@@ -72,7 +78,16 @@ struct World::Impl {
   bool suction = false;
   int held = -1;
   Pose X_GH;                    // held object in the cup frame
-  std::set<int> wake_after_motion;  // neighbours uncovered by a grasp
+  // Dynamics: the awake objects, their Simbody system and the contact model (every object, then
+  // the arm's links).
+  std::set<int> awake;
+  ContactModel contact{ContactParams{k_table_top_z, k_default_friction}};
+  std::unique_ptr<Island> island;
+  std::vector<int> island_idx;
+  std::vector<IslandBody> island_bodies;
+  double island_t0 = 0;
+  bool island_dirty = true;
+  double rest_since = -1;
   double t = 0, next_frame_t = 0;
   Trajectory traj;
   SimStats stats;
@@ -131,68 +146,142 @@ struct World::Impl {
     if (held >= 0) X[held] = tool() * X_GH;
   }
 
-  // ---- collisions of the arm and the held object (reported, not simulated) -----------------
-  void check_collisions(const std::string& what) {
-    if (!settings.check_arm_collisions) return;
-    auto caps = arm_capsules(q);
-    // The cup touches objects on purpose with its tip: its capsule stops one radius short.
+  // ---- the arm and the held object in the contact model -----------------------------------
+  // Contact bodies: the scene's objects at their indices, then the arm's links (kinematic).
+  int link_body(int k) const { return n() + k; }
+
+  // Places the arm's links and the held object at joints `qq`; velocities by finite difference
+  // with the joints `q2` a time `dt` later.
+  void place_kinematic(const Joints& qq, const Joints& q2, double dt, std::vector<ContactBody>& bodies) const {
+    auto caps = cup_trimmed(arm_capsules(qq)), caps2 = cup_trimmed(arm_capsules(q2));
+    for (size_t k = 0; k < caps.size(); ++k) {
+      ContactBody& b = bodies[link_body(static_cast<int>(k))];
+      b.a = caps[k].a, b.b = caps[k].b, b.r = caps[k].radius;
+      Vec3 c = 0.5 * (b.a + b.b), c2 = 0.5 * (caps2[k].a + caps2[k].b);
+      b.X = {c, {}};
+      b.v = dt > 0 ? (c2 - c) / dt : Vec3{};
+      Vec3 ax = normalized(b.b - b.a), ax2 = normalized(caps2[k].b - caps2[k].a);
+      b.w = dt > 0 ? cross(ax, ax2) / dt : Vec3{};
+    }
+    if (held >= 0) {
+      ContactBody& h = bodies[held];
+      Pose X1 = forward_kinematics(qq) * X_GH, X2 = forward_kinematics(q2) * X_GH;
+      h.X = X1;
+      h.v = dt > 0 ? (X2.p - X1.p) / dt : Vec3{};
+      Quat dq = normalized(X2.q * conjugate(X1.q));
+      double ang = 2 * std::atan2(std::sqrt(dq.x * dq.x + dq.y * dq.y + dq.z * dq.z), dq.w);
+      Vec3 axis = normalized(Vec3{dq.x, dq.y, dq.z});
+      h.w = dt > 0 ? (ang / dt) * axis : Vec3{};
+    }
+  }
+  // The cup touches objects on purpose with its tip: its capsule stops one radius and a
+  // millimetre short of it.
+  static std::vector<RenderCapsule> cup_trimmed(std::vector<RenderCapsule> caps) {
     if (!caps.empty()) {
       RenderCapsule& cup = caps.back();
       Vec3 axis = normalized(cup.a - cup.b);
       cup.b = cup.b + cup.radius * axis + 1e-3 * axis;
     }
-    for (int i = 0; i < n(); ++i) {
-      if (!physical(i)) continue;
-      const Polytope& p = poly(i);
-      const Aabb& obox = box(i);
-      for (size_t k = 0; k < caps.size(); ++k) {
-        const RenderCapsule& c = caps[k];
-        Aabb cb{{std::min(c.a.x, c.b.x) - c.radius, std::min(c.a.y, c.b.y) - c.radius, std::min(c.a.z, c.b.z) - c.radius},
-                {std::max(c.a.x, c.b.x) + c.radius, std::max(c.a.y, c.b.y) + c.radius, std::max(c.a.z, c.b.z) + c.radius}};
-        if (!overlaps(obox, cb)) continue;
-        int samples = std::max(2, static_cast<int>(norm(c.b - c.a) / (0.5 * c.radius)) + 1);
-        for (int s = 0; s <= samples; ++s) {
-          Vec3 pt = c.a + (static_cast<double>(s) / samples) * (c.b - c.a);
-          if (point_distance(p, pt) < c.radius - 1e-3) {
-            static const char* names[] = {"base", "upper arm", "forearm", "wrist 1", "wrist 2", "wrist 3", "cup"};
-            warn("the arm's " + std::string(names[std::min<size_t>(k, 6)]) + " touched '" +
-                 ids[i] + "' at " + fmt3(pt) + " during " + what + " (not simulated: the object did not move)");
-            break;
-          }
-        }
-      }
-      if (held >= 0) {
-        const Polytope& h = poly(held);
-        if (overlaps(box(held), obox) && penetration(h, p) > k_warn_penetration)
-          warn("the held '" + ids[held] + "' passed through '" + ids[i] + "' near " + fmt3(X[i].p) + " during " + what +
-               " (not simulated: the object did not move)");
-      }
-    }
+    return caps;
   }
 
-  // Runs a kinematic motion: q(s) for s in [0, 1] over `duration`, with quintic timing.
-  void run_motion(const std::function<Joints(double)>& path, double duration, const std::string& what) {
-    double t0 = t, last_check = -1;
-    double dt = std::min(1.0 / settings.record_hz, k_collision_check_dt);
-    for (double el = dt; ; el += dt) {
-      bool last = el >= duration - 1e-12;
-      double tt = last ? duration : el;
-      q = path(smooth(tt / duration));
-      update_held();
-      t = t0 + tt;
-      if (tt - last_check >= k_collision_check_dt - 1e-12 || last) {
-        check_collisions(what);
-        last_check = tt;
-      }
-      record_until(t);
-      if (last) break;
+  // Which contact bodies take part now: awake objects, the held object and the arm's links.
+  void sync_contact_bodies() {
+    auto& bodies = contact.bodies();
+    for (int i = 0; i < n(); ++i) {
+      ContactBody& b = bodies[i];
+      b.X = X[i], b.v = v[i], b.w = w[i];
+      b.kinematic = i == held;
+      b.active = !zone[i] && (i == held || awake.count(i) > 0);
     }
-    stats.sim_time = t;
-    if (!wake_after_motion.empty()) {
-      std::set<int> seeds;
-      seeds.swap(wake_after_motion);
-      run_dynamics(seeds, settings.max_settle_time, true);
+    place_kinematic(q, q, 0, bodies);
+  }
+
+  // Swept boxes of the arm's links and the held object between joints qa and qb.
+  std::vector<Aabb> obstacle_boxes(const Joints& qa, const Joints& qb) const {
+    std::vector<Aabb> out;
+    auto ca = cup_trimmed(arm_capsules(qa)), cb = cup_trimmed(arm_capsules(qb));
+    for (size_t k = 0; k < ca.size(); ++k) {
+      Aabb b{{k_big, k_big, k_big}, {-k_big, -k_big, -k_big}};
+      for (const RenderCapsule* c : {&ca[k], &cb[k]})
+        for (Vec3 p : {c->a, c->b})
+          for (int d = 0; d < 3; ++d) b.lo[d] = std::min(b.lo[d], p[d] - c->radius), b.hi[d] = std::max(b.hi[d], p[d] + c->radius);
+      out.push_back(b);
     }
+    if (held >= 0) {
+      Shape s = shapes[held];
+      Aabb b1 = aabb_of(polytope_of(s, forward_kinematics(qa) * X_GH)), b2 = aabb_of(polytope_of(s, forward_kinematics(qb) * X_GH));
+      for (int d = 0; d < 3; ++d) b1.lo[d] = std::min(b1.lo[d], b2.lo[d]), b1.hi[d] = std::max(b1.hi[d], b2.hi[d]);
+      out.push_back(b1);
+    }
+    return out;
+  }
+
+  // Wakes the sleeping objects the arm or the held object may reach between qa and qb (and
+  // what they touch). Returns whether any object is awake.
+  bool wake_near_arm(const Joints& qa, const Joints& qb) {
+    if (!settings.arm_contact) return !awake.empty();
+    std::set<int> woken;
+    for (const Aabb& ob : obstacle_boxes(qa, qb))
+      for (int j = 0; j < n(); ++j)
+        if (physical(j) && !awake.count(j) && overlaps(ob, box(j), k_wake_margin)) woken.insert(j);
+    if (!woken.empty()) wake(woken);
+    return !awake.empty();
+  }
+
+  void wake(const std::set<int>& seeds) {
+    std::set<int> add;
+    for (int i : seeds)
+      if (physical(i) && !awake.count(i)) add.insert(i);
+    if (add.empty()) return;
+    for (int i : touching_closure(add))
+      if (!awake.count(i)) awake.insert(i), island_dirty = true;
+    rest_since = -1;
+  }
+
+  // Whether object i stands on the table on a face (three or more of its lowest vertices within
+  // 1 micrometre of each other and of the table top, within 1 mm) with its centre above them.
+  bool flat_on_table(int i) const {
+    const Aabb& b = box(i);
+    if (std::abs(b.lo.z - k_table_top_z) > 1e-3) return false;
+    int low = 0;
+    for (const Vec3& v : poly(i).vertices) low += v.z - b.lo.z < 1e-6;
+    return low >= 3 && statically_supported(i);
+  }
+
+  // Whether object i is in static equilibrium where it is, taken as rigid: its centre of mass
+  // lies over the convex hull of the points where it rests on the table or on objects below it
+  // (within 1 mm). What is not wakes at the start and settles.
+  bool statically_supported(int i) const {
+    Pose lowered = X[i];
+    lowered.p.z -= 1e-3;
+    Hull h = hull_of(shapes[i], lowered);
+    std::vector<Vec3> pts;
+    for (const ContactPoint& c : manifold_table(h, k_table_top_z)) pts.push_back(c.p);
+    for (int j = 0; j < n(); ++j) {
+      if (j == i || !physical(j) || !overlaps(box(i), box(j), 2e-3)) continue;
+      for (const ContactPoint& c : manifold(hull_of(shapes[j], X[j]), h))
+        if (c.n.z > 0.7) pts.push_back(c.p);
+    }
+    if (pts.size() < 3) return false;
+    // Inside the 2-D convex hull of the points: on the inner side of every hull edge.
+    std::sort(pts.begin(), pts.end(), [](Vec3 a, Vec3 b) { return a.x < b.x || (a.x == b.x && a.y < b.y); });
+    auto turn = [](Vec3 o, Vec3 a, Vec3 b) { return (a.x - o.x) * (b.y - o.y) - (a.y - o.y) * (b.x - o.x); };
+    std::vector<Vec3> ring;  // Andrew's monotone chain, counter-clockwise
+    for (const Vec3& p : pts) {
+      while (ring.size() >= 2 && turn(ring[ring.size() - 2], ring.back(), p) <= 0) ring.pop_back();
+      ring.push_back(p);
+    }
+    for (size_t k = pts.size() - 1, lower = ring.size() + 1; k-- > 0;) {
+      while (ring.size() >= lower && turn(ring[ring.size() - 2], ring.back(), pts[k]) <= 0) ring.pop_back();
+      ring.push_back(pts[k]);
+    }
+    ring.pop_back();
+    if (ring.size() < 3) return false;
+    Vec3 c = X[i].p;
+    for (size_t k = 0; k < ring.size(); ++k)
+      if (turn(ring[k], ring[(k + 1) % ring.size()], c) < 1e-9) return false;
+    return true;
   }
 
   // ---- sleeping and waking -------------------------------------------------------------
@@ -210,83 +299,248 @@ struct World::Impl {
     return seeds;
   }
 
-  // Integrates the awake set (grown as awake bodies come near sleeping ones) for at most
-  // `max_time`, stopping at rest when `until_rest`. Everything is asleep afterwards.
-  void run_dynamics(std::set<int> awake, double max_time, bool until_rest) {
-    for (auto it = awake.begin(); it != awake.end();) it = physical(*it) ? std::next(it) : awake.erase(it);
-    if (awake.empty()) return;
-    awake = touching_closure(awake);
+  // Integrates the awake objects from t to `until`, the arm following `motion` (or standing),
+  // rebuilding the Simbody system when the awake set changed. Afterwards X, v, w of the awake
+  // objects are the integrated ones, and `peak` holds the largest force the arm or the held
+  // object took from any contact over the interval.
+  struct Motion {
+    const std::function<Joints(double)>* path = nullptr;  // q at a world time
+  };
+  struct Peak {
+    double force = 0;  // N
+    int obstacle = -1, other = -2;  // contact body indices (other: -1 the table)
+    Vec3 at;
+    double depth = 0;  // m
+    bool stop(const Settings& s) const { return force > s.protective_stop_force || depth > ContactParams{}.max_depth; }
+  };
+  Peak peak;
+
+  void integrate(double until, const std::function<Joints(double)>* path) {
+    peak = {};
+    if (awake.empty() && held < 0) {
+      t = until;
+      return;
+    }
+    auto& bodies = contact.bodies();
+    if (island_dirty || !island) {
+      // New awake set: a new Simbody system from the current states.
+      for (auto it = awake.begin(); it != awake.end();) it = physical(*it) ? std::next(it) : awake.erase(it);
+      island.reset();
+      island_idx.assign(awake.begin(), awake.end());
+      island_bodies.clear();
+      for (int i : island_idx)
+        island_bodies.push_back({shapes[i].kind == ShapeKind::cylinder, shapes[i].size.array(), masses[i], frictions[i],
+                                 X[i].p.array(), X[i].q.array(), v[i].array(), w[i].array()});
+      sync_contact_bodies();
+      contact.set_dynamic(island_idx);
+      if (!island_idx.empty()) {
+        island = std::make_unique<Island>(island_bodies, contact, k_step);
+        ++stats.islands;
+        stats.bodies_integrated += static_cast<long>(island_idx.size());
+      }
+      island_t0 = t;
+      island_dirty = false;
+    } else {
+      sync_contact_bodies();
+    }
+    double t_base = island_t0;
+    contact.set_kinematic_motion([this, path, t_base](double tt, std::vector<ContactBody>& bs) {
+      if (!path) return;
+      double now = t_base + tt;
+      place_kinematic((*path)(now), (*path)(now + 1e-4), 1e-4, bs);
+    });
+    contact.set_observer([this](const std::vector<PairContact>& pairs) { observe(pairs); });
+    if (island) {
+      long before = island->steps();
+      island->advance_to(until - island_t0);
+      island->read(island_bodies);
+      stats.steps += island->steps() - before;
+      stats.dynamic_time += until - t;
+      for (size_t k = 0; k < island_idx.size(); ++k) {
+        int i = island_idx[k];
+        X[i] = {Vec3(island_bodies[k].p), normalized(Quat(island_bodies[k].q))};
+        v[i] = Vec3(island_bodies[k].v), w[i] = Vec3(island_bodies[k].w);
+      }
+      t = island_t0 + island->time();
+    } else {
+      // Only the arm and what it holds: no object to integrate, but what they press is measured.
+      if (path) place_kinematic((*path)(until), (*path)(until + 1e-4), 1e-4, bodies);
+      contact.evaluate();
+      observe(contact.pairs());
+      t = until;
+    }
+    contact.set_kinematic_motion(nullptr);
+    contact.set_observer(nullptr);
+  }
+
+  void observe(const std::vector<PairContact>& pairs) {
+    for (const PairContact& pc : pairs) {
+      auto kin = [&](int i) { return i >= 0 && contact.bodies()[i].kinematic; };
+      int obstacle = kin(pc.b) ? pc.b : kin(pc.a) ? pc.a : -1;
+      if (obstacle < 0) continue;
+      // How hard the arm presses: the springs' force, not an impact's damping; and a contact
+      // deeper than the model's springs hold (max_depth) is a press whatever the force.
+      if (pc.elastic > peak.force || (pc.depth > ContactParams{}.max_depth && pc.depth > peak.depth))
+        peak = {std::max(peak.force, pc.elastic), obstacle, obstacle == pc.b ? pc.a : pc.b, pc.at, std::max(peak.depth, pc.depth)};
+    }
+  }
+
+  std::string body_name(int i) const {
+    if (i == -1) return "the table";
+    if (i < n()) return "'" + ids[i] + "'";
+    static const char* names[] = {"base", "upper arm", "forearm", "wrist 1", "wrist 2", "wrist 3", "suction cup"};
+    return "the arm's " + std::string(names[std::min(i - n(), 6)]);
+  }
+
+  // Bodies faster than this, or farther than k_lost_m from the robot, mean the integration has
+  // failed: the primitive stops with an error naming them, rather than run on.
+  Status watchdog(const std::string& what) {
+    for (int i : awake) {
+      if (norm(v[i]) > k_runaway_speed || !(norm(X[i].p) < k_lost_m) || !std::isfinite(norm(w[i]))) {
+        std::string near;
+        for (const PairContact& pc : contact.pairs())
+          if (pc.a == i || pc.b == i) near += (near.empty() ? "" : ", ") + body_name(pc.a == i ? pc.b : pc.a);
+        char buf[64];
+        std::snprintf(buf, sizeof buf, "%.1f m/s", norm(v[i]));
+        return Error{ErrorKind::failed,
+                     "the simulation of '" + ids[i] + "' failed during " + what + ": it reached " + buf +
+                         (near.empty() ? std::string() : " in contact with " + near) + "; the rollout stops",
+                     "report this scene: the simulator should resolve any contact in bounded time"};
+      }
+    }
+    return ok();
+  }
+
+  // At rest: every awake object slower than the rest speeds. When that has lasted rest_time, the
+  // awake set sleeps (if sleeping is on) and `true` is returned.
+  bool rest_check() {
+    double vmax = 0, wmax = 0;
+    for (int i : awake) vmax = std::max(vmax, norm(v[i])), wmax = std::max(wmax, norm(w[i]));
+    bool at_rest = vmax < settings.rest_speed && wmax < settings.rest_angular_speed;
+    if (!at_rest) {
+      rest_since = -1;
+      return false;
+    }
+    if (rest_since < 0) rest_since = t;
+    if (t - rest_since < settings.rest_time - 1e-9) return false;
+    if (settings.sleeping) {
+      for (int i : awake) v[i] = {}, w[i] = {};
+      awake.clear();
+      island.reset();
+      island_dirty = true;
+    }
+    return true;
+  }
+
+  std::string moving_list() const {
+    std::string moving;
+    for (int i : awake)
+      if (norm(v[i]) >= settings.rest_speed || norm(w[i]) >= settings.rest_angular_speed)
+        moving += (moving.empty() ? "'" : ", '") + ids[i] + "'";
+    return moving;
+  }
+
+  // Integrates with the arm standing for at most `max_time`, stopping at rest when `until_rest`.
+  Status run_dynamics(const std::set<int>& seeds, double max_time, bool until_rest, const std::string& what) {
+    wake(seeds);
+    if (awake.empty()) return ok();
     double frame_dt = 1.0 / settings.record_hz;
-    double t_start = t, rest_since = -1;
-    bool done = false;
-    while (!done) {
-      std::vector<int> idx(awake.begin(), awake.end());
-      std::vector<IslandBody> bodies;
-      for (int i : idx)
-        bodies.push_back({shapes[i].kind == ShapeKind::cylinder, shapes[i].size.array(), masses[i], frictions[i],
-                          X[i].p.array(), X[i].q.array(), v[i].array(), w[i].array()});
-      Island island(bodies, {k_table_top_z, k_default_friction});
-      ++stats.islands;
-      stats.bodies_integrated += static_cast<long>(idx.size());
-      double island_t0 = t;
-      bool rebuild = false;
-      while (!done && !rebuild) {
-        // Step to the next frame tick (or the end).
-        double target = std::min(next_frame_t, t_start + max_time);
-        if (target <= t + 1e-12) target = std::min(t + frame_dt, t_start + max_time);
-        island.advance_to(target - island_t0);
-        island.read(bodies);
-        t = island_t0 + island.time();
-        double vmax = 0, wmax = 0;
-        for (size_t k = 0; k < idx.size(); ++k) {
-          int i = idx[k];
-          X[i] = {Vec3(bodies[k].p), normalized(Quat(bodies[k].q))};
-          v[i] = Vec3(bodies[k].v), w[i] = Vec3(bodies[k].w);
-          vmax = std::max(vmax, norm(v[i]));
-          wmax = std::max(wmax, norm(w[i]));
-        }
-        record_until(t);
-        if (t >= t_start + max_time - 1e-9) {
-          if (until_rest && (vmax >= settings.rest_speed || wmax >= settings.rest_angular_speed)) {
-            std::string moving;
-            for (int i : idx)
-              if (norm(v[i]) >= settings.rest_speed || norm(w[i]) >= settings.rest_angular_speed)
-                moving += (moving.empty() ? "'" : ", '") + ids[i] + "'";
+    double t_end = t + max_time;
+    while (true) {
+      double target = std::min(next_frame_t, t_end);
+      if (target <= t + 1e-12) target = std::min(t + frame_dt, t_end);
+      integrate(target, nullptr);
+      record_until(t);
+      SKL_TRY_STATUS(watchdog(what));
+      if (until_rest && rest_check()) break;
+      if (awake.empty()) break;
+      if (t >= t_end - 1e-9) {
+        if (until_rest) {
+          std::string moving = moving_list();
+          if (!moving.empty()) {
             char buf[64];
             std::snprintf(buf, sizeof buf, "%.1f s", max_time);
             warn("objects still moving after settling for " + std::string(buf) + ": " + moving);
           }
-          done = true;
-          break;
         }
-        if (until_rest) {
-          bool at_rest = vmax < settings.rest_speed && wmax < settings.rest_angular_speed;
-          if (!at_rest) rest_since = -1;
-          else if (rest_since < 0) rest_since = t;
-          if (at_rest && t - rest_since >= settings.rest_time - 1e-9) {
-            done = true;
-            break;
-          }
-        }
-        // Wake sleeping bodies an awake one may reach before the next check.
-        for (size_t k = 0; k < idx.size() && !rebuild; ++k) {
-          double reach = k_touch_margin + 2 * frame_dt * norm(v[idx[k]]) + frame_dt * frame_dt * 9.81 +
-                         2 * frame_dt * norm(w[idx[k]]) * 0.5 * norm(shapes[idx[k]].size);
-          Aabb bk = box(idx[k]);
-          for (int j = 0; j < n(); ++j) {
-            if (awake.count(j) || !physical(j)) continue;
-            if (overlaps(bk, box(j), reach)) {
-              awake.insert(j);
-              rebuild = true;
-            }
-          }
-        }
+        break;
       }
-      stats.steps += island.steps();
-      stats.dynamic_time += t - island_t0;
+      wake_near_awake(frame_dt);
     }
-    for (int i : awake) v[i] = {}, w[i] = {};
     stats.sim_time = t;
+    return ok();
+  }
+
+  // Wakes sleeping objects an awake one may reach before the next check.
+  void wake_near_awake(double dt) {
+    std::set<int> woken;
+    for (int i : awake) {
+      double reach = k_touch_margin + 2 * dt * norm(v[i]) + dt * dt * 9.81 + 2 * dt * norm(w[i]) * 0.5 * norm(shapes[i].size);
+      for (int j = 0; j < n(); ++j)
+        if (!awake.count(j) && physical(j) && overlaps(box(i), box(j), reach)) woken.insert(j);
+    }
+    if (!woken.empty()) wake(woken);
+  }
+
+  // Runs a motion of the arm: q(s) for s in [0, 1] over `duration`, with quintic timing. What the
+  // arm and the held object reach is woken and simulated with them; a contact force beyond the
+  // protective-stop limit stops the arm where it last was below it, with an error.
+  Status run_motion(const std::function<Joints(double)>& path01, double duration, const std::string& what) {
+    double t0 = t;
+    // Motions last whole integrator steps, so every island steps on the same grid of world time
+    // whenever it was built (with sleeping on or off, the same instants are integrated).
+    long total = std::max(1L, static_cast<long>(std::ceil(duration / k_step - 1e-6)));
+    duration = static_cast<double>(total) * k_step;
+    long tick = std::max(1L, std::lround(std::min(1.0 / settings.record_hz, k_collision_check_dt) / k_step));
+    double dt = static_cast<double>(tick) * k_step;
+    std::function<Joints(double)> path = [&](double tt) { return path01(smooth((tt - t0) / duration)); };
+    // Where the arm was at the start of each recent tick and the largest force it took in it: a
+    // protective stop backs off to the last place where it pressed with less than a quarter of
+    // the limit (as a controller stops and relieves the contact).
+    std::vector<std::pair<Joints, double>> recent;
+    for (long done = tick;; done += tick) {
+      bool last = done >= total;
+      double tb = t0 + static_cast<double>(std::min(done, total)) * k_step;
+      Joints qa = q, qb = path(tb);
+      if (wake_near_arm(qa, qb) || held >= 0) {
+        integrate(tb, &path);
+        if (settings.arm_contact && peak.stop(settings)) {
+          Peak p = peak;
+          // Stop, back off to where the contact was light, and let the scene settle.
+          q = qa;
+          for (auto it = recent.rbegin(); it != recent.rend(); ++it) {
+            q = it->first;
+            if (it->second < settings.protective_stop_force / 4) break;
+          }
+          update_held();
+          record_until(t);
+          auto settled = run_dynamics({}, settings.max_settle_time, true, what);
+          stats.sim_time = t;
+          char buf[160];
+          std::snprintf(buf, sizeof buf, "%.0f N (limit %.0f N) at ", p.force, settings.protective_stop_force);
+          std::string msg = "protective stop during " + what + ": " +
+                            (p.obstacle == held ? "the held '" + ids[held] + "'" : body_name(p.obstacle)) + " pressed " +
+                            body_name(p.other) + " with " + buf + fmt3(p.at);
+          warn(msg);
+          if (!settled) return settled;
+          return Error{ErrorKind::failed, msg, "approach from above or stop short of the object"};
+        }
+        SKL_TRY_STATUS(watchdog(what));
+        if (!awake.empty() && settings.sleeping) rest_check();
+      } else {
+        t = tb;
+        peak = {};
+      }
+      recent.emplace_back(qa, peak.force);
+      if (recent.size() > 20) recent.erase(recent.begin());
+      q = qb;
+      update_held();
+      record_until(t);
+      if (last) break;
+      if (!awake.empty()) wake_near_awake(dt);
+    }
+    stats.sim_time = t;
+    return ok();
   }
 
   // ---- planning of motions (nothing moves until the whole motion is known to be feasible) -----
@@ -325,7 +579,7 @@ struct World::Impl {
     double duration = std::max({k_quintic_peak * len / arm_params().max_tool_speed,
                                 k_quintic_peak * ang / arm_params().max_joint_speed, 0.05});
     if (len < 1e-9 && ang < 1e-9) return ok();
-    run_motion(
+    return run_motion(
         [&](double s) {
           double f = s * samples;
           int k = std::min(samples - 1, static_cast<int>(f));
@@ -335,7 +589,6 @@ struct World::Impl {
           return out;
         },
         duration, what);
-    return ok();
   }
 
   Status move_joint(const Pose& target, const std::string& what) {
@@ -345,14 +598,13 @@ struct World::Impl {
     for (int j = 0; j < 6; ++j) dmax = std::max(dmax, std::abs(goal[j] - start[j]));
     if (dmax < 1e-12) return ok();
     double duration = std::max(0.1, k_quintic_peak * dmax / arm_params().max_joint_speed);
-    run_motion(
+    return run_motion(
         [&](double s) {
           Joints out;
           for (int j = 0; j < 6; ++j) out[j] = start[j] + s * (goal[j] - start[j]);
           return out;
         },
         duration, what);
-    return ok();
   }
 
   // What lies under the cup: distance along -z_W to the first surface, and what it is
@@ -411,24 +663,26 @@ struct World::Impl {
       warn("suction on at " + fmt3(tip) + ": the cup touches " + touched_name(best) + ", which cannot be grasped");
       return std::nullopt;
     }
-    // Neighbours that leaned on or touched it may move once it is gone.
+    // Neighbours that leaned on or touched it may move once it is gone: they wake with it.
     std::set<int> near = touching_closure({best});
     near.erase(best);
+    awake.erase(best);
     held = best;
+    island_dirty = true;
     if (std::find(grasped.begin(), grasped.end(), ids[best]) == grasped.end()) grasped.push_back(ids[best]);
     v[best] = {}, w[best] = {};
     X_GH = inverse(tool()) * X[best];
-    for (int j : near)
-      if (j != held) wake_after_motion.insert(j);
+    wake(near);
     return best;
   }
 
-  void release() {
+  Status release() {
     suction = false;
-    if (held < 0) return;
+    if (held < 0) return ok();
     int h = held;
     held = -1;
-    run_dynamics({h}, settings.max_settle_time, true);
+    island_dirty = true;
+    return run_dynamics({h}, settings.max_settle_time, true, "the release of '" + ids[h] + "'");
   }
 };
 
@@ -473,19 +727,41 @@ Result<World> World::create(const format::Scene& scene, const Settings& settings
   }
   m.shape_cache.resize(m.ids.size());
   m.traj.ids = m.ids;
+  {
+    std::vector<ContactBody> bodies;
+    for (int i = 0; i < m.n(); ++i) {
+      ContactBody b;
+      b.shape = m.shapes[i], b.X = m.X[i], b.mass = m.masses[i], b.friction = m.frictions[i];
+      b.active = false;
+      bodies.push_back(b);
+    }
+    for (size_t k = 0; k < arm_capsules(m.q).size(); ++k) {
+      ContactBody b;
+      b.capsule = true, b.kinematic = true, b.friction = k_link_friction;
+      b.no_table = k == 0;  // the base column stands on the table
+      b.active = settings.arm_contact;
+      bodies.push_back(b);
+    }
+    m.contact.set_bodies(std::move(bodies));
+  }
   m.record_until(0);
-  // A scene may hold objects that are not resting (recorded in the air, or by another simulator):
-  // those wake and settle before the rollout starts. Objects on the table or touching another
-  // are taken as at rest where they are.
+  // A scene records where objects are, not how far their contacts are compressed under their
+  // weight, and may hold objects that are not at rest at all (in the air, overlapping, stacked
+  // off balance, recorded by another simulator). So the rollout starts from equilibrium, the same
+  // with sleeping on and off: an object standing flat on the table (within 1 mm) and touching
+  // nothing else is put exactly on it, where the contact's skin holds its weight (sim/contact.h);
+  // everything else settles first, in the simulator.
   std::set<int> unsupported;
   for (int i = 0; i < m.n(); ++i) {
     if (!m.physical(i)) continue;
-    if (m.box(i).lo.z - k_table_top_z <= k_touch_margin) continue;
-    if (m.touching_closure({i}).size() > 1) continue;
+    if (m.touching_closure({i}).size() == 1 && m.flat_on_table(i)) {
+      m.X[i].p.z -= m.box(i).lo.z - k_table_top_z;
+      continue;
+    }
     unsupported.insert(i);
   }
   if (!unsupported.empty()) {
-    m.run_dynamics(unsupported, settings.max_settle_time, true);
+    SKL_TRY_STATUS(m.run_dynamics(unsupported, settings.max_settle_time, true, "the settling of the initial scene"));
     // The rollout's clock and trajectory start after this settling.
     m.t = 0, m.next_frame_t = 0;
     m.traj.frames.clear();
@@ -547,7 +823,7 @@ Status World::move_end_effector_to(const Pose& X_WG, bool straight_line) {
 }
 
 std::optional<int> World::activate_end_effector() { return m_impl->grasp(); }
-void World::release_end_effector() { m_impl->release(); }
+Status World::release_end_effector() { return m_impl->release(); }
 
 int World::descend_until_contact() {
   Impl& m = *m_impl;
@@ -566,7 +842,7 @@ int World::descend_until_contact() {
 Result<bool> World::pick(int i) {
   Impl& m = *m_impl;
   if (i < 0 || i >= m.n()) return Error{ErrorKind::invalid, "no object with index " + std::to_string(i), ""};
-  if (m.held >= 0) m.release();
+  if (m.held >= 0) SKL_TRY_STATUS(m.release());
   Pose X = object_pose_yaw(i);
   Aabb box = object_bbox(i);
   Vec3 top{X.p.x, X.p.y, box.hi.z};
@@ -584,7 +860,7 @@ Result<bool> World::put_first_on_second(const Pose& pick_pose, const Pose& place
   // Check both ends before moving, so an unreachable pose changes nothing.
   SKL_TRY_STATUS(inverse_kinematics(pick_above, m.q));
   SKL_TRY_STATUS(inverse_kinematics(place_above, m.q));
-  if (m.held >= 0) m.release();
+  if (m.held >= 0) SKL_TRY_STATUS(m.release());
   SKL_TRY_STATUS(m.move_joint(pick_above, "the move above the pick pose " + fmt3(pick_pose.p)));
   int touched = descend_until_contact();
   std::optional<int> got;
@@ -606,26 +882,24 @@ Result<bool> World::put_first_on_second(const Pose& pick_pose, const Pose& place
     m.warn("put_first_on_second: could not lower '" + m.ids[m.held] + "' at " + fmt3(place_pose.p) + ": " + st.error().message +
            "; released from where it was");
   }
-  m.release();
+  SKL_TRY_STATUS(m.release());
   SKL_TRY_STATUS(m.move_line(place_above, "the retreat at " + fmt3(place_pose.p)));
   return true;
 }
 
-void World::settle() {
+Status World::settle() {
   Impl& m = *m_impl;
-  // Everything awake settles; sleeping bodies stay asleep (they are at rest by definition).
-  std::set<int> awake;
-  for (int i = 0; i < m.n(); ++i)
-    if (m.physical(i) && (norm(m.v[i]) > 0 || norm(m.w[i]) > 0)) awake.insert(i);
-  m.run_dynamics(awake, m.settings.max_settle_time, true);
+  // Everything awake settles; sleeping bodies stay asleep (they have been at rest for a while).
+  if (m.awake.empty()) return ok();
+  return m.run_dynamics({}, m.settings.max_settle_time, true, "settling");
 }
 
-void World::simulate_for(double duration, const std::vector<int>& wake) {
+Status World::simulate_for(double duration, const std::vector<int>& wake) {
   Impl& m = *m_impl;
   std::set<int> all(wake.begin(), wake.end());
   if (wake.empty())
     for (int i = 0; i < m.n(); ++i) all.insert(i);
-  m.run_dynamics(all, duration, false);
+  return m.run_dynamics(all, duration, false, "a simulation");
 }
 
 }  // namespace skl::sim

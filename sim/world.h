@@ -1,8 +1,9 @@
 // A rollout's world: the scene's objects, the arm and its suction cup, and the cap_options
-// primitives acting on them (CAP-OPTIONS-NOTES.md). Objects at rest sleep; a body that is
-// released, bumped or uncovered wakes with its touching neighbours, and only awake bodies are
-// integrated by Simbody (sim/dynamics.cpp). The arm is position-controlled; what it carries
-// follows the cup rigidly. Frames and units: sim/NOTATION.md.
+// primitives acting on them (CAP-OPTIONS-NOTES.md). Every contact is simulated (sim/contact.h):
+// the arm is position-controlled, and its links and what it carries push the scene. Objects at
+// rest for a while sleep; what is released, bumped, approached or uncovered wakes with what it
+// touches, and only awake bodies are integrated by Simbody (sim/dynamics.cpp). What the arm
+// carries follows the cup rigidly. Frames and units: sim/NOTATION.md.
 #pragma once
 
 #include <cstdint>
@@ -21,13 +22,20 @@ namespace skl::sim {
 
 struct Settings {
   double record_hz = 50;          // trajectory frames per simulated second (>= 30)
-  double rest_speed = 2e-3;       // m/s: every linear speed below this (and angular below
-  double rest_angular_speed = 0.05;  // rad/s) for rest_time means at rest
-  double rest_time = 0.1;         // s
+  double rest_speed = 5e-4;       // m/s: every linear speed below this (and angular below
+  double rest_angular_speed = 0.01;  // rad/s) for rest_time means at rest
+  double rest_time = 0.25;        // s
   double max_settle_time = 3;     // s: settle() stops here and warns
   double approach_height = 0.32;  // m above pick and place poses (cap_options)
   double release_gap = 2e-4;      // m: a held object is released this far above what it touches
-  bool check_arm_collisions = true;
+  // The arm's links and the held object collide with the scene (pushed, knocked over, blocked);
+  // off: they pass through (for tests of the kinematic side only).
+  bool arm_contact = true;
+  // A contact force on the arm or the held object above this stops the arm (a RobotError).
+  double protective_stop_force = 150;  // N (a UR5's default force limit)
+  // Objects at rest for rest_time sleep (are not integrated until something wakes them). Off:
+  // every object is integrated all the time; the outcome must be the same (tests/sim).
+  bool sleeping = true;
 };
 
 struct TrajectoryFrame {
@@ -93,8 +101,9 @@ class World {
   // Suction on: grasps the rigid object the cup touches. Returns the grasped index, or nullopt
   // (a warning says what the cup touched: nothing, the table, a zone or a fixed object).
   std::optional<int> activate_end_effector();
-  // Suction off: what was held is let go and everything settles.
-  void release_end_effector();
+  // Suction off: what was held is let go and everything settles. An error when the simulation
+  // of what it touches fails (the watchdog).
+  Status release_end_effector();
   bool check_grasp() const { return held().has_value(); }
   // Descends straight down from the cup's position until the cup touches something; returns
   // what it touched (-1 the table, -2 nothing below within reach).
@@ -105,10 +114,10 @@ class World {
   // grasped and placed; a miss is reported in warnings, not an error. Errors: unreachable poses.
   Result<bool> put_first_on_second(const Pose& pick, const Pose& place);
   // Integrates until every awake body is at rest (at most Settings::max_settle_time).
-  void settle();
+  Status settle();
   // Integrates for `duration` seconds with the given objects awake, and whatever they touch or
-  // come near (default: every object), none put to sleep early. Tests measure drift with it.
-  void simulate_for(double duration, const std::vector<int>& wake = {});
+  // come near (default: every object), none put to sleep during it. Tests measure drift with it.
+  Status simulate_for(double duration, const std::vector<int>& wake = {});
 
  private:
   struct Impl;
@@ -126,7 +135,7 @@ format::Scene perturb(const format::Scene& scene, const Perturbation& p, std::ui
 
 // The simulator's behaviour version, part of every cached test result's key (engine/testing.cpp):
 // bump it with any change to sim/ that can move an object differently.
-inline constexpr const char* k_simulator_version = "skl-sim-1 (Simbody 3.7)";
+inline constexpr const char* k_simulator_version = "skl-sim-2 (Simbody 3.7, skl contact)";
 
 // Physical constants of objects whose record leaves them out.
 constexpr double k_default_block_mass = 0.1;   // kg

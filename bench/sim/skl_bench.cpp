@@ -51,7 +51,7 @@ Run run_task(sim::World& w, skl_bench::Task task) {
     sim::Vec3 before[3];
     for (int k = 0; k < 3; ++k) before[k] = w.object_pose(k).p;
     // The tower's cubes integrated for the whole hold (and anything they touch), none asleep.
-    w.simulate_for(skl_bench::k_tower_hold_s, {0, 1, 2});
+    (void)w.simulate_for(skl_bench::k_tower_hold_s, {0, 1, 2});
     for (int k = 0; k < 3; ++k) {
       sim::Vec3 p = w.object_pose(k).p;
       r.drift_mm = std::max(r.drift_mm, 1000.0 * std::hypot(p.x - before[k].x, p.y - before[k].y));

@@ -10,7 +10,9 @@ contains "$OUT" "scripted answers written by the skl developers"
 contains "$OUT" '$ skl correct "leave only a 1 cm gap"'
 contains "$OUT" '$ skl hint "use get_object_size for both widths"'
 contains "$OUT" '$ skl back 1'
-contains "$OUT" "accept refused: 1 earlier task fails with this version"
+# The wrong version (no half widths) drops each block partly onto its neighbour: both earlier
+# tasks fail (with simulated contact the neighbour is pushed too).
+contains "$OUT" "accept refused: 2 earlier tasks fail with this version"
 contains "$OUT" "def place_next_to(obj, ref, gap=0.01):"
 contains "$OUT" "rollout.gif"
 contains "$OUT" "put the green block right of the red block\": green_block_1: "

@@ -150,7 +150,10 @@ equals "$(jq_ 'print(sorted((t["skill"], t["result"]) for t in d["tasks"]))')" \
   "[('line_up', 'FAIL'), ('place_at', 'FAIL'), ('place_at', 'FAIL'), ('place_at', 'FAIL'), ('place_next_to', 'FAIL'), ('place_next_to', 'FAIL'), ('stack_on', 'PASS'), ('stack_on', 'PASS')]"
 # stack_on's tasks did not run again: their inputs did not change.
 equals "$(jq_ 'print(sorted(t["cached"] for t in d["tasks"] if t["skill"] == "stack_on"))')" "[True, True]"
-equals "$(jq_ 'print(all(abs(o["xy_error_mm"] - 30) < 3 for t in d["tasks"] if t["skill"] == "place_at" for o in t["trial_results"][0]["oracle"]["objects"] if not o["ok"]))')" "True"
+# Placed 3 cm off on the open table, a block ends 3 cm off; the one placed 3 cm off into the
+# green block beside it lands partly on it and tips off (issue 14: contact is simulated), further.
+errors=$(jq_ 'print(sorted(round(o["xy_error_mm"]) for t in d["tasks"] if t["skill"] == "place_at" for o in t["trial_results"][0]["oracle"]["objects"] if not o["ok"]))')
+equals "$(/usr/bin/python3 -c "e = $errors; print(len(e) == 3 and all(abs(x - 30) <= 3 for x in e[:2]) and e[2] > 33)")" "True"
 for f in $(jq_ 'print(" ".join(p for t in d["tasks"] for p in t["pictures"]))'); do
   [ -s "$f" ] || fail "picture $f missing"
 done

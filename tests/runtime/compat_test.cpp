@@ -321,10 +321,13 @@ assert abs(yaw - 25) < 0.2, yaw
 assert abs(pose.rotation.as_quat()[0]) < 1e-9 and abs(pose.rotation.as_quat()[1]) < 1e-9
 assert get_object_size(on_side) == (0.06, 0.04, 0.02)
 
+# Tipped 10 degrees on one edge it is not at rest: it falls flat on the table before the
+# rollout starts (issue 14), about its own y axis, so it keeps its yaw and lands close by.
 pose = get_object_pose(tipped)
 roll, pitch, yaw = pose.rotation.as_euler("xyz", degrees=True)
-assert abs(roll) < 1e-6 and abs(pitch) < 1e-6 and abs(yaw - 40) < 0.2, (roll, pitch, yaw)
-assert np.allclose(pose.position.np_vec[:2], [0.60, -0.05], atol=5e-4)
+assert abs(roll) < 1e-6 and abs(pitch) < 1e-6 and abs(yaw - 40) < 1, (roll, pitch, yaw)
+assert np.allclose(pose.position.np_vec[:2], [0.60, -0.05], atol=0.01), pose
+assert abs(pose.position.z - 0.019) < 5e-4, pose
 
 # The world box of the block on its side follows its full rotation (its z extent is its y size).
 full = Rotation.from_euler("z", 25, degrees=True) * Rotation.from_euler("x", 90, degrees=True)

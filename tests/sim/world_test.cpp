@@ -98,7 +98,7 @@ TEST(World, FiveBlockTowerStandsForTwoSecondsAfterTheLastRelease) {
     EXPECT_NEAR(X.p.z, 0.02 + 0.04 * i + k_table_top_z, 1.5e-3) << i;  // layer i
   }
   auto before = poses(w);
-  w.simulate_for(2.0);  // every block integrated: no sleeping
+  ASSERT_TRUE(w.simulate_for(2.0));  // every block integrated: no sleeping
   double drift = 0;
   for (int i = 0; i < 5; ++i) drift = std::max(drift, norm(w.object_pose(i).p - before[i].p));
   EXPECT_LE(drift, 0.5e-3);
@@ -113,7 +113,7 @@ TEST(World, ABeamBridgesTwoCubes) {
   // Pick the beam at its own pose and place it across, its long axis along y.
   Pose place{{0.50, 0.0, 0.2}, quat_from_yaw(rad(90))};
   ASSERT_TRUE(w.put_first_on_second(w.object_pose_yaw(2), place));
-  w.simulate_for(2.0);
+  ASSERT_TRUE(w.simulate_for(2.0));
   Pose beam = w.object_pose(2);
   EXPECT_NEAR(beam.p.z, 0.04 + 0.03 + k_table_top_z, 1.5e-3);  // on the cubes' tops, not between
   EXPECT_LT(xy_error(beam.p, place.p), 0.003);
@@ -216,7 +216,7 @@ TEST(World, SameSceneAndCodePathGiveBitIdenticalStatesInOneProcess) {
   auto run = [&] {
     World w = make(s);
     for (int i = 1; i < 4; ++i) EXPECT_TRUE(w.put_first_on_second(w.object_pose_yaw(i), w.object_pose_yaw(0)));
-    w.simulate_for(0.5);
+    EXPECT_TRUE(w.simulate_for(0.5));
     return w.state_hash();
   };
   std::uint64_t a = run(), b = run();
@@ -231,7 +231,7 @@ std::uint64_t determinism_run() {
   for (int i = 0; i < 3; ++i) s.objects.push_back(block("b" + std::to_string(i), 0.4 + 0.1 * i, 0.1, {0.04, 0.04, 0.04}, 0.3 * i));
   World w = make(s);
   for (int i = 1; i < 3; ++i) EXPECT_TRUE(w.put_first_on_second(w.object_pose_yaw(i), w.object_pose_yaw(0)));
-  w.simulate_for(0.3);
+  EXPECT_TRUE(w.simulate_for(0.3));
   return w.state_hash();
 }
 
@@ -298,18 +298,18 @@ TEST(World, SuctionGraspsOnlyRigidObjectsTheCupTouches) {
   EXPECT_EQ(w.descend_until_contact(), -1);
   EXPECT_FALSE(w.activate_end_effector());
   EXPECT_NE(w.warnings().back().find("the table"), std::string::npos) << w.warnings().back();
-  w.release_end_effector();
+  ASSERT_TRUE(w.release_end_effector());
   // Over the zone: touched, not grasped.
   ASSERT_TRUE(w.move_end_effector_to({{0.6, 0.2, 0.1}, {}}));
   EXPECT_EQ(w.descend_until_contact(), 1);
   EXPECT_FALSE(w.activate_end_effector());
   EXPECT_NE(w.warnings().back().find("'zone' (a zone)"), std::string::npos) << w.warnings().back();
-  w.release_end_effector();
+  ASSERT_TRUE(w.release_end_effector());
   // In the air: nothing.
   ASSERT_TRUE(w.move_end_effector_to({{0.4, 0.0, 0.2}, {}}));
   EXPECT_FALSE(w.activate_end_effector());
   EXPECT_NE(w.warnings().back().find("touches nothing"), std::string::npos);
-  w.release_end_effector();
+  ASSERT_TRUE(w.release_end_effector());
   // pick(): grasps the cube at its top and stays there.
   auto r = w.pick(0);
   ASSERT_TRUE(r);
@@ -319,21 +319,30 @@ TEST(World, SuctionGraspsOnlyRigidObjectsTheCupTouches) {
   // Lift, then let go in the air: it falls and lands on the table.
   ASSERT_TRUE(w.move_end_effector_to({{0.45, -0.1, 0.15}, {}}));
   EXPECT_NEAR(w.object_pose(0).p.z, 0.13, 1e-3);
-  w.release_end_effector();
+  ASSERT_TRUE(w.release_end_effector());
   EXPECT_FALSE(w.check_grasp());
   EXPECT_NEAR(w.object_pose(0).p.z, 0.02 + k_table_top_z, 1e-3);
   EXPECT_LT(xy_error(w.object_pose(0).p, {0.45, -0.1, 0}), 0.01);
 }
 
-TEST(World, TheArmTouchingAnObjectIsReported) {
+// Issue 14: the arm's contact is simulated. Moving through a standing object knocks it over or
+// stops the arm; it never passes through with the object unmoved.
+TEST(World, TheArmMovingThroughAnObjectKnocksItOverOrStops) {
   format::Scene s;
   s.objects = {block("tall", 0.50, 0.0, {0.05, 0.05, 0.20})};
   World w = make(s);
   ASSERT_TRUE(w.move_end_effector_to({{0.5, -0.3, 0.08}, {}}));
   EXPECT_TRUE(w.warnings().empty());
-  ASSERT_TRUE(w.move_end_effector_to({{0.5, 0.3, 0.08}, {}}, true));  // straight through it
-  ASSERT_FALSE(w.warnings().empty());
-  EXPECT_NE(w.warnings().back().find("touched 'tall'"), std::string::npos) << w.warnings().back();
+  Status st = w.move_end_effector_to({{0.5, 0.3, 0.08}, {}}, true);  // straight through it
+  ASSERT_TRUE(w.settle());
+  Pose X = w.object_pose(0);
+  if (st) {
+    EXPECT_GT(norm(X.p - Vec3(s.objects[0].position)), 0.02) << "the arm passed through 'tall'";
+  } else {
+    EXPECT_NE(st.error().message.find("protective stop"), std::string::npos) << st.error().message;
+    EXPECT_NE(st.error().message.find("'tall'"), std::string::npos) << st.error().message;
+    EXPECT_LT(w.end_effector_pose().p.y, 0.0) << "the arm went on after its stop";
+  }
 }
 
 TEST(World, ObjectsRecordedInTheAirSettleBeforeTheRolloutStarts) {
