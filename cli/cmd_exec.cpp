@@ -101,7 +101,7 @@ int run_exec(const ExecOptions& o) {
   if (!r) return report(r.error());
   double total_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 
-  sim::Account acc = sim::account_of(r->initial_scene, r->final_scene);
+  sim::Account acc = sim::account_of(r->initial_scene, r->final_scene, &r->grasped);
   std::vector<std::string> rendered;
   if (!o.render.empty()) {
     std::error_code ec;
@@ -127,7 +127,13 @@ int run_exec(const ExecOptions& o) {
     };
     format::Json moved = format::Json::array();
     for (const auto& m : acc.moved)
-      moved.push_back({{"id", m.id}, {"from", m.from}, {"to", m.to}, {"distance", m.distance}, {"yaw_change_deg", m.yaw_change_deg}});
+      moved.push_back({{"id", m.id},
+                       {"from", m.from},
+                       {"to", m.to},
+                       {"distance", m.distance},
+                       {"yaw_change_deg", m.yaw_change_deg},
+                       {"tilt_deg", m.tilt_deg},
+                       {"collateral", m.collateral}});
     format::Json j = {{"scene", o.scene},
                       {"final_scene", {{"objects", yaw_scene_json(r->final_scene)}}},
                       {"moved", moved},

@@ -68,6 +68,7 @@ std::vector<std::string> details(const engine::TaskResult& r) {
     for (const auto& o : t.verdict.objects)
       if (!o.ok) d.push_back(o.text);
     for (const auto& c : t.verdict.collateral) d.push_back("collateral: " + c);
+    for (const auto& w : t.verdict.simulator) d.push_back("simulator: " + w);
     if (r.trials > 1) continue;
     break;
   }

@@ -1,5 +1,7 @@
 #include "engine/oracle.h"
 
+#include "sim/account.h"
+
 #include <algorithm>
 #include <array>
 #include <cctype>
@@ -1440,7 +1442,15 @@ std::vector<std::string> collateral(const format::Scene& initial, const format::
       continue;
     }
     double moved_mm = distance_3d(o.position, f->position) * 1000;
-    if (moved_mm > threshold_mm) out.push_back(o.id + " moved " + fixed(moved_mm, 0) + " mm but was never grasped");
+    if (moved_mm > threshold_mm) {
+      // The account's words (sim/account.h): knocked over when it tilted, pushed otherwise.
+      format::Scene a, b;
+      a.objects = {o}, b.objects = {*f};
+      const std::vector<std::string> none;
+      auto acc = sim::account_of(a, b, &none);
+      out.push_back((acc.moved.empty() ? o.id + " moved " + fixed(moved_mm, 0) + " mm" : sim::collateral_text(acc.moved[0])) +
+                    " but it was never grasped");
+    }
   }
   return out;
 }

@@ -67,7 +67,8 @@ struct Verdict {
   std::string reason;                     // one line for a failure: the first failing check or the worst object
   std::vector<ObjectDiagnostic> objects;  // final-scene match (empty when checks were used)
   std::vector<CheckResult> checks;
-  std::vector<std::string> collateral;  // "green_block_1 moved 23 mm but was never grasped"
+  std::vector<std::string> collateral;  // "pushed green_block_1 23 mm but it was never grasped"
+  std::vector<std::string> simulator;   // the simulator's account: protective stops, warnings
 };
 
 // Matches the final scene against the expected one. Objects are matched by id; an expected object

@@ -124,7 +124,7 @@ TurnRollout turn_rollout(const runtime::RolloutResult& res, const std::string& p
   t.final_scene = res.final_scene;
   t.messages = res.messages;
   t.warnings = res.warnings;
-  t.account = sim::account_lines(sim::account_of(res.initial_scene, res.final_scene), res.initial_scene, res.final_scene);
+  t.account = sim::account_lines(sim::account_of(res.initial_scene, res.final_scene, &res.grasped), res.initial_scene, res.final_scene);
   if (!pic_dir.empty() && res.trajectory && !res.trajectory->frames.empty()) {
     std::error_code ec;
     fs::create_directories(pic_dir, ec);

@@ -48,7 +48,8 @@ Json verdict_json(const Verdict& v) {
                        {"yaw_error_deg", o.yaw_error_deg}, {"ok", o.ok}, {"text", o.text}});
   Json checks = Json::array();
   for (const auto& c : v.checks) checks.push_back({{"expr", c.expr}, {"ok", c.ok}, {"text", c.text}});
-  return {{"pass", v.pass}, {"reason", v.reason}, {"objects", objects}, {"checks", checks}, {"collateral", v.collateral}};
+  return {{"pass", v.pass},     {"reason", v.reason},         {"objects", objects},
+          {"checks", checks},   {"collateral", v.collateral}, {"simulator", v.simulator}};
 }
 
 Verdict verdict_from(const Json& j) {
@@ -69,6 +70,7 @@ Verdict verdict_from(const Json& j) {
   for (const auto& c : j.at("checks"))
     v.checks.push_back({c.at("expr").get<std::string>(), c.at("ok").get<bool>(), c.at("text").get<std::string>()});
   v.collateral = j.at("collateral").get<std::vector<std::string>>();
+  if (j.contains("simulator")) v.simulator = j.at("simulator").get<std::vector<std::string>>();
   return v;
 }
 
@@ -464,6 +466,7 @@ Result<TestRun> run_tests(Repo& repo, const TestOptions& o) {
           trial.reason = error_reason(*res.error);
           trial.error = code_error_json(*res.error);
           trial.verdict.collateral = collateral(trial.initial_scene, res.final_scene, res.grasped, tol.collateral_mm);
+          trial.verdict.simulator = res.warnings;
         } else {
           const format::Scene* expected = te.task.final_scene ? &*te.task.final_scene : nullptr;
           if (!expected && te.task.checks.empty()) {
@@ -471,6 +474,7 @@ Result<TestRun> run_tests(Repo& repo, const TestOptions& o) {
             trial.reason = "the task records neither a final scene nor checks";
           } else {
             trial.verdict = judge(te.task.checks, expected, trial.initial_scene, res.final_scene, res.grasped, trial_tol);
+            trial.verdict.simulator = res.warnings;
             trial.outcome = trial.verdict.pass ? Outcome::pass : Outcome::fail;
             trial.reason = trial.verdict.pass ? "" : trial.verdict.reason;
           }

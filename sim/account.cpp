@@ -14,7 +14,7 @@ constexpr double k_moved_m = 1e-3, k_turned_deg = 1.0;
 bool same_relation(const Relation& a, const Relation& b) { return a.kind == b.kind && a.a == b.a && a.b == b.b; }
 }  // namespace
 
-Account account_of(const format::Scene& before, const format::Scene& after) {
+Account account_of(const format::Scene& before, const format::Scene& after, const std::vector<std::string>* grasped) {
   Account acc;
   for (const auto& b : before.objects) {
     auto it = std::find_if(after.objects.begin(), after.objects.end(), [&](const auto& o) { return o.id == b.id; });
@@ -22,7 +22,11 @@ Account account_of(const format::Scene& before, const format::Scene& after) {
     Vec3 p0(b.position), p1(it->position);
     double d = norm(p1 - p0);
     double dyaw = deg(wrap_angle(yaw_of(Quat(it->quaternion)) - yaw_of(Quat(b.quaternion))));
-    if (d > k_moved_m || std::abs(dyaw) > k_turned_deg) acc.moved.push_back({b.id, b.position, it->position, d, dyaw});
+    Vec3 z0 = rotate(Quat(b.quaternion), {0, 0, 1}), z1 = rotate(Quat(it->quaternion), {0, 0, 1});
+    double tilt = deg(std::acos(std::clamp(dot(normalized(z0), normalized(z1)), -1.0, 1.0)));
+    bool collateral = grasped && b.type != "zone" && std::find(grasped->begin(), grasped->end(), b.id) == grasped->end();
+    if (d > k_moved_m || std::abs(dyaw) > k_turned_deg || tilt > k_turned_deg)
+      acc.moved.push_back({b.id, b.position, it->position, d, dyaw, tilt, collateral});
   }
   auto r0 = relations_of(before), r1 = relations_of(after);
   for (const auto& r : r1)
@@ -32,9 +36,22 @@ Account account_of(const format::Scene& before, const format::Scene& after) {
   return acc;
 }
 
+std::string collateral_text(const Move& m) {
+  char buf[256];
+  if (m.tilt_deg > 30)
+    std::snprintf(buf, sizeof buf, "knocked over %s: moved %.0f mm, tilted %.0f°", m.id.c_str(), m.distance * 1000, m.tilt_deg);
+  else
+    std::snprintf(buf, sizeof buf, "pushed %s %.0f mm", m.id.c_str(), m.distance * 1000);
+  return buf;
+}
+
 std::vector<std::string> account_lines(const Account& a, const format::Scene& before, const format::Scene& after) {
   std::vector<std::string> lines;
   for (const Move& m : a.moved) {
+    if (m.collateral) {
+      lines.push_back(collateral_text(m));
+      continue;
+    }
     auto it = std::find_if(after.objects.begin(), after.objects.end(), [&](const auto& o) { return o.id == m.id; });
     std::string label = it != after.objects.end() ? object_label(*it, after) : m.id;
     if (label.find(m.id) == std::string::npos) label += " (" + m.id + ")";

@@ -570,12 +570,19 @@ TEST(OracleCollateral, UngraspedObjectsThatMoved) {
   final_scene.objects[3] = moved(final_scene.objects[3], 0.05, 0);   // a zone: not an object that moves
   std::vector<std::string> c = collateral(initial, final_scene, {"red_block_1"}, 10);
   ASSERT_EQ(c.size(), 1u);
-  EXPECT_EQ(c[0], "blue_block_1 moved 20 mm but was never grasped");
+  EXPECT_EQ(c[0], "pushed blue_block_1 20 mm but it was never grasped");
   final_scene.objects.erase(final_scene.objects.begin() + 2);
   c = collateral(initial, final_scene, {"red_block_1"}, 10);
   ASSERT_EQ(c.size(), 2u);
   EXPECT_EQ(c[1], "green_block_1 is missing from the final scene but was never grasped");
   EXPECT_TRUE(collateral(initial, table(), {}, 10).empty());
+  // Lying on its side 21 cm away: knocked over, with how far and how much it tilted.
+  final_scene = table();
+  final_scene.objects[0] = moved(final_scene.objects[0], 0.21, 0);
+  final_scene.objects[0].quaternion = {std::sin(0.5 * 1.396), 0, 0, std::cos(0.5 * 1.396)};  // 80 degrees about x
+  c = collateral(initial, final_scene, {}, 10);
+  ASSERT_EQ(c.size(), 1u);
+  EXPECT_EQ(c[0], "knocked over blue_block_1: moved 210 mm, tilted 80° but it was never grasped");
 }
 
 TEST(OracleJudge, ChecksDecideWhenPresent) {
@@ -591,7 +598,7 @@ TEST(OracleJudge, ChecksDecideWhenPresent) {
   ASSERT_EQ(v.checks.size(), 2u);
   EXPECT_TRUE(v.checks[0].ok && v.checks[1].ok);
   ASSERT_EQ(v.collateral.size(), 1u);  // reported, but not a failure
-  EXPECT_EQ(v.collateral[0], "blue_block_1 moved 20 mm but was never grasped");
+  EXPECT_EQ(v.collateral[0], "pushed blue_block_1 20 mm but it was never grasped");
 
   v = judge({"left_of('blue', 'red')", "on('blue', 'red')", "right_of('blue', 'red')"}, nullptr, initial, final_scene,
             {"blue_block_1"}, {});
