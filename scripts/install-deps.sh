@@ -1,7 +1,18 @@
 #!/usr/bin/env bash
 # Installs every Debian package skl needs to build and test that is not installed yet.
 # Idempotent: prints what it installs, or that nothing is missing. Uses sudo when not root.
+#   scripts/install-deps.sh           what skl builds and tests with
+#   scripts/install-deps.sh --bench   and the benchmark peers bench/sim times skl against (MuJoCo
+#                                     2.2.2 with qhull, Bullet 3.24); bench/sim builds them only
+#                                     when they are installed
 set -euo pipefail
+
+bench=0
+case "${1:-}" in
+  "") ;;
+  --bench) bench=1 ;;
+  *) echo "usage: scripts/install-deps.sh [--bench]" >&2; exit 2 ;;
+esac
 
 packages=(
   # build
@@ -23,6 +34,8 @@ packages=(
   # sanitize uses g++'s libasan and libubsan, which come with g++.
   clang-14 libclang-rt-14-dev llvm-14
 )
+
+if [ "$bench" = 1 ]; then packages+=(libmujoco-dev libqhull-dev libbullet-dev); fi
 
 missing=()
 for p in "${packages[@]}"; do

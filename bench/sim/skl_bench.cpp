@@ -4,7 +4,11 @@
 // sim::World::put_first_on_second (the UR5-like arm's motions, cap_options' guarded descents and
 // settling), not workload.h's tool-segment driver, so sim_s is skl's own rollout time.
 #include <chrono>
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <vector>
 
 #include "bench/sim/workload.h"
 #include "sim/world.h"
@@ -69,8 +73,54 @@ Run run_task(sim::World& w, skl_bench::Task task) {
 
 }  // namespace
 
+// skl only (no peer has this task yet): ten 4 cm cubes in a row, each put onto the one placed
+// before as skill code stacks them (issue 14's target: at most 2 s wall for the build), then the
+// stack stands 2 s awake; prints wall ms, the stack's worst x-y error from B and its drift.
+int stack10(int repeats) {
+  using Clock = std::chrono::steady_clock;
+  int status = 0;
+  for (int rep = 0; rep < repeats; ++rep) {
+    format::Scene scene;
+    for (int k = 0; k < 10; ++k) {
+      format::SceneObject o;
+      o.id = "cube_" + std::to_string(k);
+      o.type = "block";
+      o.size = {0.04, 0.04, 0.04};
+      o.position = {0.30 + 0.045 * k, -0.35, skl_bench::k_cube_rest_z};
+      scene.objects.push_back(o);
+    }
+    auto w = sim::World::create(scene);
+    if (!w) return std::fprintf(stderr, "skl_bench: %s\n", w.error().message.c_str()), 1;
+    const sim::Pose place{{skl_bench::k_place_spot.x, skl_bench::k_place_spot.y, skl_bench::k_place_spot.z}, {}};
+    auto t0 = Clock::now();
+    std::string error;
+    for (int k = 0; k < 10 && error.empty(); ++k) {
+      auto r = w->put_first_on_second(w->object_pose_yaw(k), k == 0 ? place : w->object_pose_yaw(k - 1));
+      if (!r || !*r) error = r ? "cube " + std::to_string(k) + " not grasped" : r.error().message;
+    }
+    double build_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+    double err = 0, drift = 0;
+    std::vector<sim::Vec3> before;
+    for (int k = 0; k < 10; ++k) before.push_back(w->object_pose(k).p);
+    auto stood = w->simulate_for(2.0);
+    if (!stood && error.empty()) error = stood.error().message;
+    for (int k = 0; k < 10; ++k) {
+      sim::Vec3 p = w->object_pose(k).p;
+      err = std::max(err, std::hypot(p.x - place.p.x, p.y - place.p.y));
+      drift = std::max(drift, std::hypot(p.x - before[k].x, p.y - before[k].y));
+      if (std::abs(p.z - (skl_bench::k_cube_rest_z + 0.04 * k)) > 0.005 && error.empty()) error = "cube " + std::to_string(k) + " is not in the stack";
+    }
+    std::printf("{\"engine\": \"skl\", \"task\": \"stack10\", \"repeat\": %d, \"build_wall_ms\": %.1f, \"sim_s\": %.3f, "
+                "\"place_err_mm\": %.3f, \"drift_mm\": %.4f, \"steps\": %ld, \"ok\": %s}\n",
+                rep, build_ms, w->time(), 1000 * err, 1000 * drift, w->stats().steps, error.empty() ? "true" : "false");
+    if (!error.empty()) std::fprintf(stderr, "skl_bench: stack10: %s\n", error.c_str()), status = 1;
+  }
+  return status;
+}
+
 int main(int argc, char** argv) {
   const char* program = argc > 0 ? argv[0] : "skl_bench";
+  if (argc >= 2 && std::string(argv[1]) == "--stack10") return stack10(argc >= 3 ? std::atoi(argv[2]) : 1);
   skl_bench::Options o;
   bool stop = false;
   const int rc = skl_bench::parse_args(argc, argv, program, o, stop);
