@@ -892,6 +892,16 @@ std::optional<ServeSetup> bind_and_detach(const std::string& path) {
 }  // namespace
 }  // namespace skl::runtime
 
+#ifdef __SANITIZE_ADDRESS__
+// The sanitizer build (scripts/run.sh sanitize): skl-runtime gets a trimmed environment, so its
+// ASan settings are compiled in. Two defaults would change what the rollout tests measure of
+// hostile code rather than find a bug in skl: an allocation past the code's memory limit must
+// fail (Python's MemoryError), not abort the process, and a segfault the code provokes on purpose
+// must reach the fault handler that reports its line (a segfault of skl's own code still ends the
+// rollout as a crash, without ASan's report).
+extern "C" const char* __asan_default_options() { return "allocator_may_return_null=1:handle_segv=0:detect_leaks=1"; }
+#endif
+
 int main(int argc, char** argv) {
   using namespace skl::runtime;
   int sock = -1;

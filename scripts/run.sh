@@ -19,6 +19,7 @@ if [ "$what" = sanitize ]; then
   cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSKL_WERROR=OFF -DSKL_SANITIZE=ON >&2
   cmake --build "$build" -j "$jobs" --target skl_unit_tests >&2
   # Every finding fails the test that caused it (the build makes UBSan fatal). LeakSanitizer is on.
+  # skl-runtime, which runs with a trimmed environment, compiles in its own (runtime/zygote.cpp).
   export ASAN_OPTIONS=${ASAN_OPTIONS:-abort_on_error=1:detect_leaks=1:strict_string_checks=1:detect_stack_use_after_return=1}
   export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
   cd "$build"
