@@ -105,6 +105,7 @@ class ContactModel : public ForceField {
   // Called after every evaluation with its pairs.
   void set_observer(std::function<void(const std::vector<PairContact>&)> f) { m_observer = std::move(f); }
   std::vector<ContactBody>& bodies() { return m_bodies; }
+  const std::vector<ContactBody>& bodies() const { return m_bodies; }
   // The contact skin: a body resting on four or more points of the table or of a body that
   // stays put is held exactly where it touches (its springs are compressed by this at zero
   // penetration, which holds its weight: g / omega^2, 11 micrometres at 150 Hz).

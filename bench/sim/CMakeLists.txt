@@ -27,3 +27,10 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/skl_bench.cpp AND TARGET skl_sim)
   add_executable(skl_bench EXCLUDE_FROM_ALL skl_bench.cpp)
   target_link_libraries(skl_bench PRIVATE skl_sim)
 endif()
+
+# skl's contact model and Simbody doing the peers' work: workload.h's tool driver, every cube
+# awake (skl_tool_bench.cpp).
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/skl_tool_bench.cpp AND TARGET skl_sim)
+  add_executable(skl_tool_bench EXCLUDE_FROM_ALL skl_tool_bench.cpp)
+  target_link_libraries(skl_tool_bench PRIVATE skl_sim)
+endif()

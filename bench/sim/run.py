@@ -24,10 +24,13 @@ import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
-ENGINES = ["skl", "mujoco", "bullet"]  # table order; the peers are the ones skl is measured against
+# Table order. skl: its product path (the arm, sleeping); skl_tool: skl's simulator on the peers'
+# workload with every cube awake (the same work as MuJoCo 2.2.2); the peers.
+ENGINES = ["skl", "skl_tool", "mujoco", "bullet"]
 TASKS = ["pick", "tower"]
-# Targets for skl (issue text): time relative to MuJoCo at N=5 and N=30, its own scaling, drift.
-MAX_VS_MUJOCO = 2.0
+# Targets for skl (issue 14): time relative to MuJoCo doing the same work (skl_tool) at N=5 and
+# N=30, skl's own scaling, drift.
+MAX_VS_MUJOCO = 1.0
 MAX_SCALING = 1.5
 MAX_DRIFT_MM = 0.2
 
@@ -137,15 +140,18 @@ def compare(summary, engines, tasks, objects):
     for task in tasks:
         for n in objects:
             skl = lookup(summary, task, "skl", n)
+            same = lookup(summary, task, "skl_tool", n)
             ratios.append({"task": task, "objects": n,
                            "skl_over_mujoco": ratio(skl, lookup(summary, task, "mujoco", n)),
-                           "skl_over_bullet": ratio(skl, lookup(summary, task, "bullet", n))})
+                           "skl_over_bullet": ratio(skl, lookup(summary, task, "bullet", n)),
+                           "skl_tool_over_mujoco": ratio(same, lookup(summary, task, "mujoco", n)),
+                           "skl_tool_over_bullet": ratio(same, lookup(summary, task, "bullet", n))})
     scaling = {t: ratio(lookup(summary, t, "skl", 30), lookup(summary, t, "skl", 5)) for t in tasks}
 
     def verdict(value, limit):
         return None if value is None else value <= limit
 
-    pick = lambda n: next((r["skl_over_mujoco"] for r in ratios if (r["task"], r["objects"]) == ("pick", n)), None)
+    pick = lambda n: next((r["skl_tool_over_mujoco"] for r in ratios if (r["task"], r["objects"]) == ("pick", n)), None)
     drifts = [s["drift_max_mm"] for s in summary if s["task"] == "tower" and s["engine"] == "skl"
               and s["drift_max_mm"] is not None]
     targets = {
@@ -168,19 +174,24 @@ def print_report(summary, ratios, scaling, targets, engines, tasks, objects, inf
           % (info["repeats"], info["load_before"], info["load_after"]))
     for task in tasks:
         print("\n%s task%s" % (task, " (three cubes stacked on B, then 2 s standing)" if task == "tower" else ""))
-        print("  %-7s %4s  %10s  %8s  %8s  %13s  %9s  %5s" % ("engine", "N", "wall ms", "RTF", "sim s",
+        print("  %-9s %4s  %10s  %8s  %8s  %13s  %9s  %5s" % ("engine", "N", "wall ms", "RTF", "sim s",
                                                            "place err mm", "drift mm", "ok"))
         for engine in engines:
             for n in objects:
                 s = next(x for x in summary if (x["task"], x["engine"], x["objects"]) == (task, engine, n))
                 drift = fmt(s["drift_mm"], "%.4f") if task == "tower" else "-"
-                print("  %-7s %4d  %10s  %8s  %8s  %13s  %9s  %5s" % (
+                print("  %-9s %4d  %10s  %8s  %8s  %13s  %9s  %5s" % (
                     engine, n, fmt(s["wall_ms"]), fmt(s["rtf"]), fmt(s["sim_s"], "%.3f"),
                     fmt(s["place_err_mm"], "%.4f"), drift, "%d/%d" % (s["ok"], s["runs"])))
     if "skl" not in engines:
         print("\nskl_bench is missing: no ratios or targets for skl.")
         return
-    print("\nskl : MuJoCo : Bullet (skl's median wall time over each peer's)")
+    print("\nthe same work: skl_tool (every cube awake, the peers' box tool) over each peer (median wall time)")
+    for r in ratios:
+        print("  %-5s N=%-3d  skl_tool/MuJoCo %6s   skl_tool/Bullet %6s" % (r["task"], r["objects"],
+                                                                          fmt(r["skl_tool_over_mujoco"], "%.2f"),
+                                                                          fmt(r["skl_tool_over_bullet"], "%.2f")))
+    print("\ndifferent work, not a result: skl's product path (the arm's links colliding, sleeping) over each peer")
     for r in ratios:
         print("  %-5s N=%-3d  skl/MuJoCo %6s   skl/Bullet %6s" % (r["task"], r["objects"],
                                                                 fmt(r["skl_over_mujoco"], "%.2f"),
@@ -188,8 +199,8 @@ def print_report(summary, ratios, scaling, targets, engines, tasks, objects, inf
     for task in tasks:
         print("  %-5s skl N=30 / N=5: %s" % (task, fmt(scaling.get(task), "%.2f")))
     print("\ntargets")
-    names = {"skl_vs_mujoco_n5": "skl <= %.1fx MuJoCo, pick N=5" % MAX_VS_MUJOCO,
-             "skl_vs_mujoco_n30": "skl <= %.1fx MuJoCo, pick N=30" % MAX_VS_MUJOCO,
+    names = {"skl_vs_mujoco_n5": "skl_tool <= %.1fx MuJoCo, pick N=5" % MAX_VS_MUJOCO,
+             "skl_vs_mujoco_n30": "skl_tool <= %.1fx MuJoCo, pick N=30" % MAX_VS_MUJOCO,
              "skl_n30_over_n5": "skl pick N=30 / N=5 <= %.1f" % MAX_SCALING,
              "skl_tower_drift_mm": "skl tower drift <= %.1f mm (worst run)" % MAX_DRIFT_MM}
     for key, t in targets.items():
