@@ -69,7 +69,7 @@ struct RolloutResult {
   std::vector<std::string> messages;  // say()
   std::string output;                 // printed, truncated to 64 KiB
   std::uint64_t output_chars = 0;     // printed in total
-  std::vector<std::string> warnings;  // the simulator's (arm touched an object, nothing grasped…)
+  std::vector<std::string> warnings;  // the simulator's (protective stops, nothing grasped, still moving…)
   std::vector<std::string> skills;    // skills loaded, in load order
   std::vector<std::string> grasped;   // ids of objects the gripper held at some point
   std::optional<sim::Trajectory> trajectory;

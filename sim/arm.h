@@ -1,6 +1,6 @@
 // The robot: a 6-DOF arm with the UR5's kinematic structure and a suction cup at the tool tip.
-// Kinematics only (the arm is position-controlled: it is never pushed by the objects it
-// touches); its links are capsules for pictures and for collision warnings.
+// Kinematics only (the arm is position-controlled: it is never pushed back by the objects it
+// touches, but it pushes them); its links are capsules for pictures and for the contact model.
 #pragma once
 
 #include <array>
@@ -39,7 +39,7 @@ Pose forward_kinematics(const Joints& q);
 Result<Joints> inverse_kinematics(const Pose& X_WG, const Joints& seed);
 
 // The links as capsules in W (base column, upper arm, forearm, wrist, cup), for pictures and
-// for detecting the arm touching objects.
+// for the contact model (sim/contact.h), where they push what they meet.
 std::vector<RenderCapsule> arm_capsules(const Joints& q);
 
 }  // namespace skl::sim

@@ -299,13 +299,7 @@ struct World::Impl {
     return seeds;
   }
 
-  // Integrates the awake objects from t to `until`, the arm following `motion` (or standing),
-  // rebuilding the Simbody system when the awake set changed. Afterwards X, v, w of the awake
-  // objects are the integrated ones, and `peak` holds the largest force the arm or the held
-  // object took from any contact over the interval.
-  struct Motion {
-    const std::function<Joints(double)>* path = nullptr;  // q at a world time
-  };
+  // The hardest press the arm or the held object took from any contact over an integration.
   struct Peak {
     double force = 0;  // N
     int obstacle = -1, other = -2;  // contact body indices (other: -1 the table)
@@ -315,6 +309,9 @@ struct World::Impl {
   };
   Peak peak;
 
+  // Integrates the awake objects from t to `until`, the arm following `path` (joints at a world
+  // time; null: standing), rebuilding the Simbody system when the awake set changed. Afterwards
+  // X, v, w of the awake objects are the integrated ones, and `peak` holds the hardest press.
   void integrate(double until, const std::function<Joints(double)>* path) {
     peak = {};
     if (awake.empty() && held < 0) {
