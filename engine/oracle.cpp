@@ -1444,12 +1444,8 @@ std::vector<std::string> collateral(const format::Scene& initial, const format::
     double moved_mm = distance_3d(o.position, f->position) * 1000;
     if (moved_mm > threshold_mm) {
       // The account's words (sim/account.h): knocked over when it tilted, pushed otherwise.
-      format::Scene a, b;
-      a.objects = {o}, b.objects = {*f};
-      const std::vector<std::string> none;
-      auto acc = sim::account_of(a, b, &none);
-      out.push_back((acc.moved.empty() ? o.id + " moved " + fixed(moved_mm, 0) + " mm" : sim::collateral_text(acc.moved[0])) +
-                    " but it was never grasped");
+      auto m = sim::move_of(o, *f, /*collateral=*/true);
+      out.push_back((m ? sim::collateral_text(*m) : o.id + " moved " + fixed(moved_mm, 0) + " mm") + " but it was never grasped");
     }
   }
   return out;

@@ -14,19 +14,23 @@ constexpr double k_moved_m = 1e-3, k_turned_deg = 1.0;
 bool same_relation(const Relation& a, const Relation& b) { return a.kind == b.kind && a.a == b.a && a.b == b.b; }
 }  // namespace
 
+std::optional<Move> move_of(const format::SceneObject& b, const format::SceneObject& a, bool collateral) {
+  Vec3 p0(b.position), p1(a.position);
+  double d = norm(p1 - p0);
+  double dyaw = deg(wrap_angle(yaw_of(Quat(a.quaternion)) - yaw_of(Quat(b.quaternion))));
+  Vec3 z0 = rotate(Quat(b.quaternion), {0, 0, 1}), z1 = rotate(Quat(a.quaternion), {0, 0, 1});
+  double tilt = deg(std::acos(std::clamp(dot(normalized(z0), normalized(z1)), -1.0, 1.0)));
+  if (!(d > k_moved_m || std::abs(dyaw) > k_turned_deg || tilt > k_turned_deg)) return std::nullopt;
+  return Move{b.id, b.position, a.position, d, dyaw, tilt, collateral};
+}
+
 Account account_of(const format::Scene& before, const format::Scene& after, const std::vector<std::string>* grasped) {
   Account acc;
   for (const auto& b : before.objects) {
     auto it = std::find_if(after.objects.begin(), after.objects.end(), [&](const auto& o) { return o.id == b.id; });
     if (it == after.objects.end()) continue;
-    Vec3 p0(b.position), p1(it->position);
-    double d = norm(p1 - p0);
-    double dyaw = deg(wrap_angle(yaw_of(Quat(it->quaternion)) - yaw_of(Quat(b.quaternion))));
-    Vec3 z0 = rotate(Quat(b.quaternion), {0, 0, 1}), z1 = rotate(Quat(it->quaternion), {0, 0, 1});
-    double tilt = deg(std::acos(std::clamp(dot(normalized(z0), normalized(z1)), -1.0, 1.0)));
     bool collateral = grasped && b.type != "zone" && std::find(grasped->begin(), grasped->end(), b.id) == grasped->end();
-    if (d > k_moved_m || std::abs(dyaw) > k_turned_deg || tilt > k_turned_deg)
-      acc.moved.push_back({b.id, b.position, it->position, d, dyaw, tilt, collateral});
+    if (auto m = move_of(b, *it, collateral)) acc.moved.push_back(*m);
   }
   auto r0 = relations_of(before), r1 = relations_of(after);
   for (const auto& r : r1)

@@ -3,6 +3,7 @@
 // the teaching loop will show it.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -28,6 +29,10 @@ struct Account {
 // Compares two scenes with the same objects (the initial and final scene of a rollout). When
 // `grasped` is given (the objects the gripper held), the others that moved are collateral.
 Account account_of(const format::Scene& before, const format::Scene& after, const std::vector<std::string>* grasped = nullptr);
+
+// How one object moved between two records of it (collateral when `collateral`); nullopt when it
+// moved less than 1 mm and turned and tilted less than 1 degree.
+std::optional<Move> move_of(const format::SceneObject& before, const format::SceneObject& after, bool collateral);
 
 // Collateral in words: "knocked over green_block_1: moved 210 mm, tilted 80°" (tilted by more
 // than 30°) or "pushed blue_block_2 35 mm".
