@@ -98,6 +98,7 @@ struct PairContact {
 class ContactModel : public ForceField {
  public:
   explicit ContactModel(ContactParams params) : m_params(params) {}
+  const ContactParams& params() const { return m_params; }
   // bodies: dynamic and kinematic, indices as in the island's order for the dynamic ones
   // (`dynamic[k]` is the index into `bodies` of the island's body k).
   void set_bodies(std::vector<ContactBody> bodies, std::vector<int> dynamic = {});

@@ -305,7 +305,7 @@ struct World::Impl {
     int obstacle = -1, other = -2;  // contact body indices (other: -1 the table)
     Vec3 at;
     double depth = 0;  // m
-    bool stop(const Settings& s) const { return force > s.protective_stop_force || depth > ContactParams{}.max_depth; }
+    bool stop(const Settings& s, double max_depth) const { return force > s.protective_stop_force || depth > max_depth; }
   };
   Peak peak;
 
@@ -377,7 +377,7 @@ struct World::Impl {
       if (obstacle < 0) continue;
       // How hard the arm presses: the springs' force, not an impact's damping; and a contact
       // deeper than the model's springs hold (max_depth) is a press whatever the force.
-      if (pc.elastic > peak.force || (pc.depth > ContactParams{}.max_depth && pc.depth > peak.depth))
+      if (pc.elastic > peak.force || (pc.depth > contact.params().max_depth && pc.depth > peak.depth))
         peak = {std::max(peak.force, pc.elastic), obstacle, obstacle == pc.b ? pc.a : pc.b, pc.at, std::max(peak.depth, pc.depth)};
     }
   }
@@ -501,7 +501,7 @@ struct World::Impl {
       Joints qa = q, qb = path(tb);
       if (wake_near_arm(qa, qb) || held >= 0) {
         integrate(tb, &path);
-        if (settings.arm_contact && peak.stop(settings)) {
+        if (settings.arm_contact && peak.stop(settings, contact.params().max_depth)) {
           Peak p = peak;
           // Stop, back off to where the contact was light, and let the scene settle.
           q = qa;
