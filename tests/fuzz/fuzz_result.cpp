@@ -14,14 +14,7 @@ namespace {
 format::Scene the_scene() {
   format::Scene s;
   auto add = [&](const char* id, const char* type, const char* color, std::array<double, 3> size, std::array<double, 3> p) {
-    format::SceneObject o;
-    o.id = id;
-    o.type = type;
-    o.color = color;
-    o.size = size;
-    o.position = p;
-    if (std::string(type) == "zone") o.category = "fixed";
-    s.objects.push_back(o);
+    fuzz::add_object(s, id, type, color, size, p);
   };
   add("red_block_1", "block", "red", {0.04, 0.04, 0.04}, {0.5, 0.1, 0.02});
   add("blue_block_1", "block", "blue", {0.04, 0.04, 0.04}, {0.5, -0.1, 0.02});

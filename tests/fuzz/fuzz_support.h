@@ -11,6 +11,8 @@
 #include <string>
 #include <string_view>
 
+#include "repo_format/records.h"
+
 namespace skl::fuzz {
 
 inline std::string_view text_of(const std::uint8_t* data, size_t size) {
@@ -46,6 +48,19 @@ inline const std::string& scratch_dir() {
     return tmpl;
   }());
   return dir;
+}
+
+// Appends an object to a scene the targets judge against (a zone is fixed, as scene specs make it).
+inline void add_object(format::Scene& s, const char* id, const char* type, const char* color, std::array<double, 3> size,
+                       std::array<double, 3> p) {
+  format::SceneObject o;
+  o.id = id;
+  o.type = type;
+  o.color = color;
+  o.size = size;
+  o.position = p;
+  if (std::string(type) == "zone") o.category = "fixed";
+  s.objects.push_back(o);
 }
 
 }  // namespace skl::fuzz

@@ -33,6 +33,14 @@ using Clock = std::chrono::steady_clock;
 
 // The real __import__, past the import hook: `imp('os')`.
 const std::string k_imp = "imp = np.load.__globals__['__builtins__']['__import__']\n";
+// attempt(f): 'done' when f() returns, else the name of what it raised.
+const std::string k_attempt =
+    "def attempt(f):\n"
+    "    try:\n"
+    "        f()\n"
+    "        return 'done'\n"
+    "    except BaseException as e:\n"
+    "        return type(e).__name__\n";
 
 std::string subst(std::string s, const std::string& key, const std::string& value) {
   for (size_t at = s.find(key); at != std::string::npos; at = s.find(key, at + value.size()))
@@ -371,13 +379,7 @@ TEST(Hostile, SignalsCannotReachTheRuntimeOrSkl) {
   rq.scene = two_blocks();
   rq.limits.wall_sec = 5;
   rq.task = {"", "task.py",
-             "os = np.load.__globals__['os']\n"
-             "def attempt(f):\n"
-             "    try:\n"
-             "        f()\n"
-             "        return 'done'\n"
-             "    except BaseException as e:\n"
-             "        return type(e).__name__\n"
+             "os = np.load.__globals__['os']\n" + k_attempt +
              "say(attempt(lambda: os.kill(" + std::to_string(::getpid()) + ", 0)))\n"
              "say(attempt(lambda: os.kill(os.getppid(), 0)))\n"  // the rollout's simulator process
              "os.kill(os.getppid(), 9)\n"};
@@ -974,13 +976,7 @@ TEST(Hostile, SysVIpcIsRefusedAndLeavesNothingBehind) {
 
 TEST(Hostile, MemfdsAndThreadsAreRefused) {
   auto r = run_bounded(k_imp +
-                           "os = imp('os')\nthreading = imp('threading')\n"
-                           "def attempt(f):\n"
-                           "    try:\n"
-                           "        f()\n"
-                           "        return 'done'\n"
-                           "    except BaseException as e:\n"
-                           "        return type(e).__name__\n"
+                           "os = imp('os')\nthreading = imp('threading')\n" + k_attempt +
                            "say(attempt(lambda: os.memfd_create('x')))\n"
                            "say(attempt(lambda: threading.Thread(target=lambda: None).start()))\n",
                        limited(5));

@@ -95,13 +95,19 @@ TEST(ContactManifold, TheTableHoldsEveryVertexBelowIt) {
 
 // A cube standing exactly on the table: the skin's springs carry exactly its weight, and no
 // friction acts; so it is in equilibrium where it stands.
-TEST(ContactModel, ACubeOnTheTableIsHeldWithItsWeightByTheSkin) {
-  ContactModel model(ContactParams{0.0, 0.7});
+// A 0.1 kg cube standing exactly on a table at z = 0, the one dynamic body of `model`.
+void cube_on_table(ContactModel& model, std::vector<IslandBody>& island) {
   ContactBody b;
   b.shape = k_cube, b.X = {{0.5, 0, 0.02}, {}}, b.mass = 0.1, b.friction = 0.7;
   model.set_bodies({b}, {0});
-  std::vector<IslandBody> island(1);
+  island.assign(1, {});
   island[0].p = {0.5, 0, 0.02};
+}
+
+TEST(ContactModel, ACubeOnTheTableIsHeldWithItsWeightByTheSkin) {
+  ContactModel model(ContactParams{0.0, 0.7});
+  std::vector<IslandBody> island;
+  cube_on_table(model, island);
   std::vector<std::array<double, 6>> out(1);
   model.forces(0, island, out);
   EXPECT_NEAR(out[0][5], 0.1 * 9.81, 1e-9);  // force z
@@ -116,12 +122,9 @@ TEST(ContactModel, FrictionHoldsAStuckPointUntilItsCapThenSlides) {
   // A cube on the table pushed sideways by 1 mm of displacement since it stuck: the stick spring
   // pulls it back, no more than mu times the normal force.
   ContactModel model(ContactParams{0.0, 0.7});
-  ContactBody b;
-  b.shape = k_cube, b.X = {{0.5, 0, 0.02}, {}}, b.mass = 0.1, b.friction = 0.7;
-  model.set_bodies({b}, {0});
-  std::vector<IslandBody> island(1);
+  std::vector<IslandBody> island;
+  cube_on_table(model, island);
   std::vector<std::array<double, 6>> out(1);
-  island[0].p = {0.5, 0, 0.02};
   model.forces(0, island, out);
   model.after_step(0, island);  // the stick points are where it stands
   island[0].p = {0.5 + 1e-6, 0, 0.02};  // 1 micrometre
