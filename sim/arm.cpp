@@ -237,4 +237,12 @@ std::vector<RenderCapsule> arm_capsules(const Joints& q) {
   return c;
 }
 
+std::vector<RenderCapsule> arm_contact_capsules(const Joints& q) {
+  std::vector<RenderCapsule> caps = arm_capsules(q);
+  RenderCapsule& cup = caps.back();
+  Vec3 axis = normalized(cup.a - cup.b);
+  cup.b = cup.b + cup.radius * axis + 1e-3 * axis;
+  return caps;
+}
+
 }  // namespace skl::sim

@@ -41,5 +41,9 @@ Result<Joints> inverse_kinematics(const Pose& X_WG, const Joints& seed);
 // The links as capsules in W (base column, upper arm, forearm, wrist, cup), for pictures and
 // for the contact model (sim/contact.h), where they push what they meet.
 std::vector<RenderCapsule> arm_capsules(const Joints& q);
+// The same links as the contact model sees them (sim/world.cpp, bench/sim's recordings): the
+// cup touches objects on purpose with its tip, so its capsule stops one radius and a millimetre
+// short of it.
+std::vector<RenderCapsule> arm_contact_capsules(const Joints& q);
 
 }  // namespace skl::sim

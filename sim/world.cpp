@@ -153,7 +153,7 @@ struct World::Impl {
   // Places the arm's links and the held object at joints `qq`; velocities by finite difference
   // with the joints `q2` a time `dt` later.
   void place_kinematic(const Joints& qq, const Joints& q2, double dt, std::vector<ContactBody>& bodies) const {
-    auto caps = cup_trimmed(arm_capsules(qq)), caps2 = cup_trimmed(arm_capsules(q2));
+    auto caps = arm_contact_capsules(qq), caps2 = arm_contact_capsules(q2);
     for (size_t k = 0; k < caps.size(); ++k) {
       ContactBody& b = bodies[link_body(static_cast<int>(k))];
       b.a = caps[k].a, b.b = caps[k].b, b.r = caps[k].radius;
@@ -174,17 +174,6 @@ struct World::Impl {
       h.w = dt > 0 ? (ang / dt) * axis : Vec3{};
     }
   }
-  // The cup touches objects on purpose with its tip: its capsule stops one radius and a
-  // millimetre short of it.
-  static std::vector<RenderCapsule> cup_trimmed(std::vector<RenderCapsule> caps) {
-    if (!caps.empty()) {
-      RenderCapsule& cup = caps.back();
-      Vec3 axis = normalized(cup.a - cup.b);
-      cup.b = cup.b + cup.radius * axis + 1e-3 * axis;
-    }
-    return caps;
-  }
-
   // Which contact bodies take part now: awake objects, the held object and the arm's links.
   void sync_contact_bodies() {
     auto& bodies = contact.bodies();
@@ -200,7 +189,7 @@ struct World::Impl {
   // Swept boxes of the arm's links and the held object between joints qa and qb.
   std::vector<Aabb> obstacle_boxes(const Joints& qa, const Joints& qb) const {
     std::vector<Aabb> out;
-    auto ca = cup_trimmed(arm_capsules(qa)), cb = cup_trimmed(arm_capsules(qb));
+    auto ca = arm_contact_capsules(qa), cb = arm_contact_capsules(qb);
     for (size_t k = 0; k < ca.size(); ++k) {
       Aabb b{{k_big, k_big, k_big}, {-k_big, -k_big, -k_big}};
       for (const RenderCapsule* c : {&ca[k], &cb[k]})
@@ -353,6 +342,7 @@ struct World::Impl {
       island->read(island_bodies);
       stats.steps += island->steps() - before;
       stats.dynamic_time += until - t;
+      stats.body_time += static_cast<double>(island_idx.size()) * (until - t);
       for (size_t k = 0; k < island_idx.size(); ++k) {
         int i = island_idx[k];
         X[i] = {Vec3(island_bodies[k].p), normalized(Quat(island_bodies[k].q))};
@@ -764,6 +754,12 @@ Result<World> World::create(const format::Scene& scene, const Settings& settings
     m.traj.frames.clear();
     m.stats = {};
     m.record_until(0);
+  }
+  // Sleeping off: every object is integrated from the start, none ever put to sleep.
+  if (!settings.sleeping) {
+    std::set<int> all;
+    for (int i = 0; i < m.n(); ++i) all.insert(i);
+    m.wake(all);
   }
   return World(std::move(impl));
 }

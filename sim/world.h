@@ -59,6 +59,7 @@ struct SimStats {
   long steps = 0;                // integrator steps taken
   long islands = 0;              // Simbody systems built
   long bodies_integrated = 0;    // sum over islands of awake bodies
+  double body_time = 0;          // body-seconds: sum over integrations of awake bodies x time
 };
 
 class World {

@@ -255,6 +255,22 @@ TEST(Physics, ABlockDroppedFromHeightLandsOnTheTable) {
   EXPECT_LT(std::hypot(o.poses[0].p.x - 0.5, o.poses[0].p.y), 2e-3);
 }
 
+// Sleeping off is the full dynamics the sleeping-on runs are compared with: every object is
+// integrated from the first instant, not only once something wakes it.
+TEST(Physics, SleepingOffIntegratesEveryObjectFromTheStart) {
+  format::Scene s;
+  s.objects = {block("moved", 0.40, 0.20), block("far", 0.70, -0.40), block("other", 0.30, -0.40)};
+  Script pick = [](World& w) { return ok_status(w.put_first_on_second(w.object_pose_yaw(0), Pose{{0.60, 0.10, 0.02}, {}})); };
+  Outcome on = run(s, pick, true), off = run(s, pick, false);
+  ASSERT_TRUE(on.error.empty() && off.error.empty()) << on.error << off.error;
+  // Off: the two untouched blocks for the whole rollout, the moved one whenever it is not held.
+  EXPECT_GT(off.stats.body_time, 2 * off.stats.sim_time);
+  EXPECT_NEAR(off.stats.dynamic_time, off.stats.sim_time, 1e-9);
+  // On: the untouched blocks sleep throughout.
+  EXPECT_LT(on.stats.body_time, 0.5 * on.stats.sim_time);
+  for (int i = 0; i < 3; ++i) EXPECT_LE(norm(on.poses[i].p - off.poses[i].p), 1e-3) << s.objects[i].id;
+}
+
 TEST(Physics, AnOccupiedPlaceLandsOnTop) {
   format::Scene s;
   s.objects = {block("moved", 0.40, 0.20), block("there", 0.60, -0.10, {0.05, 0.05, 0.05})};
