@@ -5,12 +5,17 @@
 // weld is a btFixedConstraint added at grasp and removed at release, and the held cube is kept
 // awake (DISABLE_DEACTIVATION) while held: welded to a kinematic body it would fall asleep in
 // mid-air after 2 s.
+//
+// `--replay RECORDING` (replay.h) moves skl's recorded arm instead: each link a kinematic
+// cylinder, the cup's weld the same kind of fixed constraint; `--awake` keeps every cube out of
+// Bullet's sleeping.
 #include <btBulletDynamicsCommon.h>
 
 #include <cmath>
 #include <memory>
 #include <vector>
 
+#include "replay.h"
 #include "workload.h"
 
 namespace {
@@ -170,9 +175,118 @@ class BulletWorld final : public skl_bench::World {
   skl_bench::ToolSegment m_segment;
 };
 
+
+// skl's recorded arm (replay.h) in Bullet: the same world settings as BulletWorld; each link a
+// kinematic btCylinderShapeZ (radius, half length; 1 mm margin) moved through its motion state
+// to the recording's frame at the end of each step; the suction a btFixedConstraint from the cup
+// (the last link) to the cube. Cubes sleep as Bullet's defaults say, or never (awake).
+class BulletReplay final : public skl_bench::ReplayWorld {
+ public:
+  BulletReplay(const skl_bench::Recording& rec, bool awake) : m_awake(awake) {
+    using namespace skl_bench;
+    m_config = std::make_unique<btDefaultCollisionConfiguration>();
+    m_dispatcher = std::make_unique<btCollisionDispatcher>(m_config.get());
+    m_broadphase = make_broadphase();
+    m_solver = std::make_unique<btSequentialImpulseConstraintSolver>();
+    m_world = std::make_unique<btDiscreteDynamicsWorld>(m_dispatcher.get(), m_broadphase.get(), m_solver.get(),
+                                                        m_config.get());
+    m_world->setGravity({0, 0, -k_gravity});
+    m_world->getSolverInfo().m_numIterations = k_solver_iterations;
+    m_shapes.push_back(std::make_unique<btBoxShape>(bt(k_table_half)));
+    m_shapes.back()->setMargin(k_margin);
+    add_body(m_shapes.back().get(), 0.0, btTransform(btQuaternion::getIdentity(), bt(k_table_centre)), nullptr);
+    for (int k = 0; k < rec.links(); ++k) {
+      const double r = rec.radius[static_cast<size_t>(k)], h = rec.half_length[static_cast<size_t>(k)];
+      m_shapes.push_back(std::make_unique<btCylinderShapeZ>(btVector3(r, r, h)));
+      m_shapes.back()->setMargin(k_margin);
+      const btTransform X = transform(rec.frames[0].links[static_cast<size_t>(k)]);
+      m_motions.push_back(std::make_unique<btDefaultMotionState>(X));
+      btRigidBody* link = add_body(m_shapes.back().get(), 0.0, X, m_motions.back().get());
+      link->setCollisionFlags(link->getCollisionFlags() | btCollisionObject::CF_KINEMATIC_OBJECT);
+      link->setActivationState(DISABLE_DEACTIVATION);
+      m_links.push_back(link);
+    }
+    m_shapes.push_back(std::make_unique<btBoxShape>(btVector3(k_cube_half, k_cube_half, k_cube_half)));
+    m_shapes.back()->setMargin(k_margin);
+    for (const Vec3& p : rec.initial) {
+      btRigidBody* cube =
+          add_body(m_shapes.back().get(), k_cube_mass, btTransform(btQuaternion::getIdentity(), bt(p)), nullptr);
+      if (awake) cube->setActivationState(DISABLE_DEACTIVATION);
+      m_cubes.push_back(cube);
+    }
+    m_welds.resize(m_cubes.size());
+  }
+  ~BulletReplay() override {
+    for (auto& w : m_welds)
+      if (w) m_world->removeConstraint(w.get());
+    for (auto& b : m_bodies) m_world->removeRigidBody(b.get());
+  }
+
+  double step() const override { return k_dt; }
+  void step_to(const std::vector<skl_bench::LinkPose>& links) override {
+    for (size_t k = 0; k < links.size(); ++k) m_motions[k]->setWorldTransform(transform(links[k]));
+    m_world->stepSimulation(k_dt, 0);  // exactly one step of k_dt
+    for (const btRigidBody* c : m_cubes)
+      if (c->isActive()) m_body_s += k_dt;
+  }
+  void grasp(int obj) override {
+    btRigidBody* cup = m_links.back();
+    btRigidBody* cube = m_cubes[obj];
+    const btTransform X_CB = cup->getWorldTransform().inverse() * cube->getWorldTransform();
+    m_welds[obj] = std::make_unique<btFixedConstraint>(*cup, *cube, X_CB, btTransform::getIdentity());
+    m_world->addConstraint(m_welds[obj].get(), /*disableCollisionsBetweenLinkedBodies=*/true);
+    cube->setActivationState(DISABLE_DEACTIVATION);
+  }
+  void release(int obj) override {
+    if (!m_welds[obj]) return;
+    m_world->removeConstraint(m_welds[obj].get());
+    m_welds[obj].reset();
+    if (!m_awake) m_cubes[obj]->forceActivationState(ACTIVE_TAG);
+    m_cubes[obj]->activate(true);
+  }
+  Vec3 object_position(int obj) const override {
+    const btVector3& p = m_cubes[obj]->getCenterOfMassPosition();
+    return {p.x(), p.y(), p.z()};
+  }
+  double body_seconds() const override { return m_body_s; }
+
+ private:
+  static btTransform transform(const skl_bench::LinkPose& l) {
+    return btTransform(btQuaternion(l.q.x, l.q.y, l.q.z, l.q.w), bt(l.p));
+  }
+  btRigidBody* add_body(btCollisionShape* shape, double mass, const btTransform& X, btMotionState* motion) {
+    btVector3 inertia(0, 0, 0);
+    if (mass > 0) shape->calculateLocalInertia(mass, inertia);
+    btRigidBody::btRigidBodyConstructionInfo info(mass, motion, shape, inertia);
+    info.m_startWorldTransform = X;
+    info.m_friction = k_body_friction;
+    info.m_restitution = 0;
+    m_bodies.push_back(std::make_unique<btRigidBody>(info));
+    m_world->addRigidBody(m_bodies.back().get());
+    return m_bodies.back().get();
+  }
+
+  bool m_awake;
+  std::unique_ptr<btDefaultCollisionConfiguration> m_config;
+  std::unique_ptr<btCollisionDispatcher> m_dispatcher;
+  std::unique_ptr<btBroadphaseInterface> m_broadphase;
+  std::unique_ptr<btSequentialImpulseConstraintSolver> m_solver;
+  std::unique_ptr<btDiscreteDynamicsWorld> m_world;
+  std::vector<std::unique_ptr<btConvexInternalShape>> m_shapes;
+  std::vector<std::unique_ptr<btDefaultMotionState>> m_motions;
+  std::vector<std::unique_ptr<btRigidBody>> m_bodies;  // table, links, cubes
+  std::vector<btRigidBody*> m_links, m_cubes;
+  std::vector<std::unique_ptr<btFixedConstraint>> m_welds;
+  double m_body_s = 0;
+};
+
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (skl_bench::wants_replay(argc, argv))
+    return skl_bench::replay_main(argc, argv, "bullet", [](const skl_bench::Recording& rec, bool awake) {
+      return std::make_unique<BulletReplay>(rec, awake);
+    });
   return skl_bench::bench_main(argc, argv, "bullet", [](const skl_bench::Scene& scene) {
     return std::make_unique<BulletWorld>(scene);
   });

@@ -5,6 +5,9 @@
 // per cube, switched on at grasp with its relative pose written into eq_data. In 2.2.2 eq_active
 // and eq_data live in mjModel, so each World owns its own mjModel and mutates it: that is how
 // this MuJoCo version toggles constraints at run time.
+//
+// `--replay RECORDING` (replay.h) moves skl's recorded arm instead: each link a mocap body with a
+// cylinder geom, the cup's weld the same kind of equality.
 #include <mujoco/mujoco.h>
 
 #include <cstdio>
@@ -14,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "replay.h"
 #include "workload.h"
 
 namespace {
@@ -24,6 +28,10 @@ constexpr double k_dt = 0.002;  // s
 // The suction weld's time constant: 2 steps, the stiffest MuJoCo allows. The default 0.02 s lets
 // the held cube sag 1.7 mm under gravity.
 constexpr double k_weld_timeconst = 2 * k_dt;  // s
+// Contacts as stiff as MuJoCo allows too: with the default 0.02 s a 9-cube stack sinks 9 mm (1 mm
+// a contact) and its top cube creeps 2 mm in 3 s, until the tenth cube lands off its centre and
+// pushes it off (the stack10 replay); with 2 steps it sinks 2.5 mm and stands.
+constexpr double k_contact_timeconst = 2 * k_dt;  // s
 
 struct ModelDeleter {
   void operator()(mjModel* m) const { mj_deleteModel(m); }
@@ -37,6 +45,21 @@ struct VfsDeleter {
     delete v;
   }
 };
+
+// Compiles MJCF held in memory (2.2.2 has no mj_loadXMLString: a VFS with one file); throws.
+mjModel* load_mjcf(const std::string& xml) {
+  std::unique_ptr<mjVFS, VfsDeleter> vfs(new mjVFS);
+  mj_defaultVFS(vfs.get());
+  const char* name = "skl_bench.xml";
+  if (mj_makeEmptyFileVFS(vfs.get(), name, static_cast<int>(xml.size())) != 0)
+    throw std::runtime_error("mj_makeEmptyFileVFS failed");
+  const int f = mj_findFileVFS(vfs.get(), name);
+  std::memcpy(vfs->filedata[f], xml.data(), xml.size());
+  char err[1000] = "";
+  mjModel* m = mj_loadXML(name, vfs.get(), err, sizeof err);
+  if (!m) throw std::runtime_error(std::string("mj_loadXML: ") + err);
+  return m;
+}
 
 std::string make_mjcf(const skl_bench::Scene& scene) {
   using namespace skl_bench;
@@ -56,7 +79,7 @@ std::string make_mjcf(const skl_bench::Scene& scene) {
   // if either fills up.
   const int nconmax = 6 * static_cast<int>(scene.objects.size()) + 40;
   add("  <size nconmax=\"%d\" njmax=\"%d\"/>\n", nconmax, 3 * nconmax + 12);
-  add("  <default><geom friction=\"%g 0.005 0.0001\"/></default>\n", k_friction);
+  add("  <default><geom friction=\"%g 0.005 0.0001\" solref=\"%g 1\"/></default>\n", k_friction, k_contact_timeconst);
   add("  <worldbody>\n");
   add("    <geom name=\"table\" type=\"plane\" pos=\"%g %g %g\" size=\"%g %g 0.01\"/>\n",
       k_table_centre.x, k_table_centre.y, k_table_top_z, k_table_half.x, k_table_half.y);
@@ -83,17 +106,7 @@ std::string make_mjcf(const skl_bench::Scene& scene) {
 class MujocoWorld final : public skl_bench::World {
  public:
   explicit MujocoWorld(const skl_bench::Scene& scene) : m_n(static_cast<int>(scene.objects.size())) {
-    const std::string xml = make_mjcf(scene);
-    std::unique_ptr<mjVFS, VfsDeleter> vfs(new mjVFS);
-    mj_defaultVFS(vfs.get());
-    const char* name = "skl_bench.xml";
-    if (mj_makeEmptyFileVFS(vfs.get(), name, static_cast<int>(xml.size())) != 0)
-      throw std::runtime_error("mj_makeEmptyFileVFS failed");
-    const int f = mj_findFileVFS(vfs.get(), name);
-    std::memcpy(vfs->filedata[f], xml.data(), xml.size());
-    char err[1000] = "";
-    m_model.reset(mj_loadXML(name, vfs.get(), err, sizeof err));
-    if (!m_model) throw std::runtime_error(std::string("mj_loadXML: ") + err);
+    m_model.reset(load_mjcf(make_mjcf(scene)));
     m_data.reset(mj_makeData(m_model.get()));
     if (!m_data) throw std::runtime_error("mj_makeData failed");
     const mjModel* m = m_model.get();
@@ -185,9 +198,119 @@ class MujocoWorld final : public skl_bench::World {
   skl_bench::ToolSegment m_segment;
 };
 
+
+// skl's recorded arm (replay.h) in MuJoCo: the links are mocap bodies with cylinder geoms (each
+// link's radius and half length), moved to the recording's frame at the end of each step; the
+// cubes and the table as above; the suction is a weld from the cup (the last link) to the cube,
+// like the tool's. MuJoCo 2.2.2 integrates every cube at every step (it has no sleeping), so
+// --awake changes nothing here.
+std::string make_replay_mjcf(const skl_bench::Recording& rec) {
+  using namespace skl_bench;
+  std::string x;
+  char buf[512];
+  auto add = [&](const char* fmt, auto... args) {
+    std::snprintf(buf, sizeof buf, fmt, args...);
+    x += buf;
+  };
+  add("<mujoco model=\"skl_bench_replay\">\n");
+  add("  <option timestep=\"%g\" gravity=\"0 0 %g\" cone=\"elliptic\" impratio=\"10\"/>\n", k_dt, -k_gravity);
+  const int nconmax = 6 * rec.objects() + 8 * rec.links() + 40;
+  add("  <size nconmax=\"%d\" njmax=\"%d\"/>\n", nconmax, 3 * nconmax + 12);
+  add("  <default><geom friction=\"%g 0.005 0.0001\" solref=\"%g 1\"/></default>\n", k_friction, k_contact_timeconst);
+  add("  <worldbody>\n");
+  add("    <geom name=\"table\" type=\"plane\" pos=\"%g %g %g\" size=\"%g %g 0.01\"/>\n", k_table_centre.x,
+      k_table_centre.y, k_table_top_z, k_table_half.x, k_table_half.y);
+  for (int k = 0; k < rec.links(); ++k) {
+    const LinkPose& l = rec.frames[0].links[static_cast<size_t>(k)];
+    add("    <body name=\"link%d\" mocap=\"true\" pos=\"%.17g %.17g %.17g\" quat=\"%.17g %.17g %.17g %.17g\">"
+        "<geom type=\"cylinder\" size=\"%.17g %.17g\" mass=\"0.1\"/></body>\n",
+        k, l.p.x, l.p.y, l.p.z, l.q.w, l.q.x, l.q.y, l.q.z, rec.radius[static_cast<size_t>(k)],
+        rec.half_length[static_cast<size_t>(k)]);
+  }
+  for (int i = 0; i < rec.objects(); ++i) {
+    const Vec3& p = rec.initial[static_cast<size_t>(i)];
+    add("    <body name=\"cube%d\" pos=\"%.17g %.17g %.17g\"><freejoint/>"
+        "<geom type=\"box\" size=\"%g %g %g\" mass=\"%g\"/></body>\n",
+        i, p.x, p.y, p.z, k_cube_half, k_cube_half, k_cube_half, k_cube_mass);
+  }
+  add("  </worldbody>\n  <equality>\n");
+  for (int i = 0; i < rec.objects(); ++i)
+    add("    <weld name=\"hold%d\" body1=\"link%d\" body2=\"cube%d\" active=\"false\" "
+        "relpose=\"0 0 0 1 0 0 0\" solref=\"%g 1\"/>\n",
+        i, rec.links() - 1, i, k_weld_timeconst);
+  add("  </equality>\n</mujoco>\n");
+  return x;
+}
+
+class MujocoReplay final : public skl_bench::ReplayWorld {
+ public:
+  explicit MujocoReplay(const skl_bench::Recording& rec) : m_n(rec.objects()) {
+    m_model.reset(load_mjcf(make_replay_mjcf(rec)));
+    m_data.reset(mj_makeData(m_model.get()));
+    if (!m_data) throw std::runtime_error("mj_makeData failed");
+    const mjModel* m = m_model.get();
+    for (int k = 0; k < rec.links(); ++k) {
+      const int body = mj_name2id(m, mjOBJ_BODY, ("link" + std::to_string(k)).c_str());
+      m_link_mocap.push_back(m->body_mocapid[body]);
+    }
+    for (int i = 0; i < m_n; ++i) {
+      const int body = mj_name2id(m, mjOBJ_BODY, ("cube" + std::to_string(i)).c_str());
+      m_cube_qpos.push_back(m->jnt_qposadr[m->body_jntadr[body]]);
+      m_weld.push_back(mj_name2id(m, mjOBJ_EQUALITY, ("hold" + std::to_string(i)).c_str()));
+    }
+    mj_forward(m, m_data.get());
+  }
+
+  double step() const override { return k_dt; }
+  void step_to(const std::vector<skl_bench::LinkPose>& links) override {
+    mjData* d = m_data.get();
+    for (size_t k = 0; k < links.size(); ++k) {
+      double* p = d->mocap_pos + 3 * m_link_mocap[k];
+      double* q = d->mocap_quat + 4 * m_link_mocap[k];
+      const skl_bench::LinkPose& l = links[k];
+      p[0] = l.p.x, p[1] = l.p.y, p[2] = l.p.z;
+      q[0] = l.q.w, q[1] = l.q.x, q[2] = l.q.y, q[3] = l.q.z;
+    }
+    mj_step(m_model.get(), d);
+    if (d->warning[mjWARN_CONTACTFULL].number > 0 || d->warning[mjWARN_CNSTRFULL].number > 0)
+      throw std::runtime_error("MuJoCo ran out of contacts or constraint rows (raise nconmax/njmax)");
+  }
+  void grasp(int obj) override {
+    // relpose: the cube's pose in the cup's frame (anchor 0, relpos 3, relquat 6 in eq_data).
+    mjModel* m = m_model.get();
+    const mjData* d = m_data.get();
+    const double* pc = d->mocap_pos + 3 * m_link_mocap.back();
+    const double* qc = d->mocap_quat + 4 * m_link_mocap.back();
+    const double* q = d->qpos + m_cube_qpos[obj];
+    double* data = m->eq_data + mjNEQDATA * m_weld[obj];
+    double r_W[3] = {q[0] - pc[0], q[1] - pc[1], q[2] - pc[2]}, qc_inv[4];
+    mju_negQuat(qc_inv, qc);
+    for (int k = 0; k < 3; ++k) data[k] = 0;
+    mju_rotVecQuat(data + 3, r_W, qc_inv);
+    mju_mulQuat(data + 6, qc_inv, q + 3);
+    m->eq_active[m_weld[obj]] = 1;
+  }
+  void release(int obj) override { m_model->eq_active[m_weld[obj]] = 0; }
+  Vec3 object_position(int obj) const override {
+    const double* q = m_data->qpos + m_cube_qpos[obj];
+    return {q[0], q[1], q[2]};
+  }
+  double body_seconds() const override { return m_n * m_data->time; }
+
+ private:
+  int m_n;
+  std::unique_ptr<mjModel, ModelDeleter> m_model;
+  std::unique_ptr<mjData, DataDeleter> m_data;
+  std::vector<int> m_link_mocap, m_cube_qpos, m_weld;
+};
+
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (skl_bench::wants_replay(argc, argv))
+    return skl_bench::replay_main(argc, argv, "mujoco", [](const skl_bench::Recording& rec, bool) {
+      return std::make_unique<MujocoReplay>(rec);
+    });
   return skl_bench::bench_main(argc, argv, "mujoco", [](const skl_bench::Scene& scene) {
     return std::make_unique<MujocoWorld>(scene);
   });

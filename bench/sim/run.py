@@ -1,16 +1,25 @@
 #!/usr/bin/python3
-"""skl's simulator against MuJoCo and Bullet on the same tabletop pick-and-place (bench/sim/README.md).
+"""skl's simulator against MuJoCo and Bullet doing the same work (bench/sim/README.md).
 
-Builds the bench programs (mujoco_bench, bullet_bench, skl_bench: whichever the build defines),
-runs every engine on the pick and tower tasks for each object count, interleaved (for each
-repeat, for each N, for each task, each engine in turn) so that other load on the machine falls
-on all engines alike, and prints per task the medians of wall time, real-time factor, place error
-and tower drift; then skl's time against MuJoCo's and Bullet's, skl's N=30/N=5 scaling, and
-whether skl meets its targets. Timings are printed, never asserted; a failed run is exit 1.
+Two workloads, every engine in one run, interleaved (for each repeat, for each case, each engine
+in turn) so that other load on the machine falls on all engines alike:
 
-  bench/sim/run.py                         # 5 repeats, N = 5, 10, 30
-  bench/sim/run.py --smoke                 # 1 repeat, N = 5: a quick check that it works
-  bench/sim/run.py --build-dir /work/build-bench --jobs 1 --json
+  arm   skl's product path (its arm's seven links and the held cube push the scene) recorded by
+        skl_bench and replayed in MuJoCo and Bullet: the same arm, the same motion, the same cubes.
+        Two treatments: "same" (each engine's own sleeping: skl's, Bullet's deactivation, none in
+        MuJoCo 2.2.2) and "awake" (no engine sleeps: full dynamics). Cases: pick at N = 5, 10, 30,
+        tower (3 cubes, N = 5), stack10 (10 cubes).
+  tool  workload.h's box tool driven by its own segment driver, every cube awake, in skl's
+        contact model (skl_tool), MuJoCo and Bullet: the peers' original workload.
+
+Prints per case and engine the medians of wall time, ms per pick-and-place, body-seconds
+integrated and wall microseconds per body-second, how far each peer left the cubes from where skl
+left them, drift; the ratios skl/peer; and whether skl meets issue 14's targets. Timings are
+printed, never asserted; a failed run is exit 1.
+
+  bench/sim/run.py                         # 5 repeats, both workloads
+  bench/sim/run.py --smoke                 # 1 repeat, pick N=5 only
+  bench/sim/run.py --build-dir /work/build-bench --no-build --repeats 3 --json
 """
 
 import argparse
@@ -20,23 +29,21 @@ import re
 import statistics
 import subprocess
 import sys
-import time
+import tempfile
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
-# Table order. skl: its product path (the arm, sleeping); skl_tool: skl's simulator on the peers'
-# workload with every cube awake (the same work as MuJoCo 2.2.2); the peers.
-ENGINES = ["skl", "skl_tool", "mujoco", "bullet"]
-TASKS = ["pick", "tower"]
-# Targets for skl (issue 14): time relative to MuJoCo doing the same work (skl_tool) at N=5 and
-# N=30, skl's own scaling, drift.
+PEERS = ["mujoco", "bullet"]
+TARGETS_BY_ENGINE = {"skl": "skl_bench", "skl_tool": "skl_tool_bench", "mujoco": "mujoco_bench",
+                     "bullet": "bullet_bench"}
+ARM_CASES = [("pick", 5), ("pick", 10), ("pick", 30), ("tower", 5), ("stack10", 10)]
+TOOL_CASES = [("pick", 5), ("pick", 10), ("pick", 30), ("tower", 5)]
+TREATMENTS = ["same", "awake"]
+# Issue 14's targets for skl (arm workload, "same" treatment: each engine's sleeping).
 MAX_VS_MUJOCO = 1.0
 MAX_SCALING = 1.5
+MAX_STACK10_MS = 2000.0
 MAX_DRIFT_MM = 0.2
-
-
-def target_name(engine):
-    return engine + "_bench"
 
 
 def defined_targets(build_dir):
@@ -56,15 +63,14 @@ def defined_targets(build_dir):
 def build(args):
     """Builds the bench targets that exist; returns the engines that can run."""
     targets = defined_targets(args.build_dir)
-    engines = [e for e in ENGINES if target_name(e) in targets]
-    for e in ENGINES:
+    engines = [e for e, t in TARGETS_BY_ENGINE.items() if t in targets]
+    for e, t in TARGETS_BY_ENGINE.items():
         if e not in engines:
-            print("note: target %s is not defined in %s; %s is left out" % (target_name(e), args.build_dir, e),
-                  file=sys.stderr)
-    if not engines:
-        sys.exit("error: no bench target is defined (are MuJoCo and Bullet installed?)")
+            print("note: target %s is not defined in %s; %s is left out" % (t, args.build_dir, e), file=sys.stderr)
+    if "skl" not in engines:
+        sys.exit("error: skl_bench is not defined: nothing to compare")
     if not args.no_build:
-        cmd = ["cmake", "--build", args.build_dir, "--target"] + [target_name(e) for e in engines]
+        cmd = ["cmake", "--build", args.build_dir, "--target"] + [TARGETS_BY_ENGINE[e] for e in engines]
         if args.jobs:
             cmd += ["--parallel", str(args.jobs)]
         print("building: %s" % " ".join(cmd), file=sys.stderr)
@@ -75,27 +81,59 @@ def build(args):
 
 
 def binary(args, engine):
-    return os.path.join(args.build_dir, "bench", "sim", target_name(engine))
+    return os.path.join(args.build_dir, "bench", "sim", TARGETS_BY_ENGINE[engine])
 
 
-def run_one(args, engine, task, n, repeat):
-    cmd = [binary(args, engine), "--task", task, "--objects", str(n), "--repeats", "1"]
+def run_cmd(cmd, key):
+    """Runs one bench program; returns its one JSON row with key's fields, ok False on failure."""
     r = subprocess.run(cmd, capture_output=True, text=True)
     rows = []
     for line in r.stdout.splitlines():
-        line = line.strip()
-        if line.startswith("{"):
+        if line.strip().startswith("{"):
             try:
                 rows.append(json.loads(line))
             except ValueError:
                 pass
-    if r.returncode != 0 or len(rows) != 1 or not rows[0].get("ok", True):
-        msg = r.stderr.strip().splitlines()[-1] if r.stderr.strip() else "exit status %d" % r.returncode
-        return {"engine": engine, "task": task, "objects": n, "repeat": repeat, "ok": False, "error": msg}
-    row = rows[0]
-    row["repeat"] = repeat
+    row = rows[0] if len(rows) == 1 else {}
+    row.update(key)
+    if r.returncode != 0 or len(rows) != 1 or not row.get("ok", True):
+        row["ok"] = False
+        row["error"] = r.stderr.strip().splitlines()[-1] if r.stderr.strip() else "exit status %d" % r.returncode
     row.setdefault("ok", True)
     return row
+
+
+def arm_runs(args, engines, cases, repeat, tmp):
+    """One repeat of the arm workload: for each case and treatment skl records, the peers replay."""
+    out = []
+    for task, n in cases:
+        for treatment in TREATMENTS:
+            rec = os.path.join(tmp, "%s-%d-%s.rec" % (task, n, treatment))
+            awake = ["--awake"] if treatment == "awake" else []
+            key = {"workload": "arm", "task": task, "objects": n, "treatment": treatment, "repeat": repeat}
+            skl = run_cmd([binary(args, "skl"), "--task", task, "--objects", str(n), "--record", rec] + awake,
+                          dict(key, engine="skl"))
+            out.append(skl)
+            for peer in [e for e in PEERS if e in engines]:
+                if skl["ok"]:
+                    out.append(run_cmd([binary(args, peer), "--replay", rec] + awake, dict(key, engine=peer)))
+                else:
+                    out.append(dict(key, engine=peer, ok=False, error="skl's run failed: nothing to replay"))
+    return out
+
+
+def tool_runs(args, engines, cases, repeat):
+    out = []
+    for task, n in cases:
+        for engine in [e for e in ["skl_tool"] + PEERS if e in engines]:
+            # Treatment "tool": skl_tool and MuJoCo integrate every cube, Bullet sleeps as in its defaults.
+            key = {"workload": "tool", "task": task, "objects": n, "treatment": "tool", "repeat": repeat,
+                   "engine": engine}
+            row = run_cmd([binary(args, engine), "--task", task, "--objects", str(n), "--repeats", "1"], key)
+            if row["ok"]:
+                row["ms_per_pick"] = row["wall_ms"] / (1 if task == "pick" else 3)
+            out.append(row)
+    return out
 
 
 def median(values):
@@ -103,30 +141,31 @@ def median(values):
     return statistics.median(values) if values else None
 
 
-def summarise(runs, engines, tasks, objects):
-    """Medians per (task, engine, N); drift also as its maximum."""
+FIELDS = ["wall_ms", "ms_per_pick", "placing_ms", "sim_s", "body_s", "us_per_body_s", "final_dev_mm",
+          "place_err_mm", "drift_mm"]
+
+
+def summarise(runs):
+    """Medians per (workload, task, N, treatment, engine); drift also as its maximum."""
+    groups = {}
+    for r in runs:
+        groups.setdefault((r["workload"], r["task"], r["objects"], r["treatment"], r["engine"]), []).append(r)
     summary = []
-    for task in tasks:
-        for engine in engines:
-            for n in objects:
-                rs = [r for r in runs if (r["task"], r["engine"], r["objects"]) == (task, engine, n)]
-                good = [r for r in rs if r["ok"]]
-                summary.append({
-                    "task": task, "engine": engine, "objects": n, "runs": len(rs), "ok": len(good),
-                    "wall_ms": median([r["wall_ms"] for r in good]),
-                    "rtf": median([r["rtf"] for r in good]),
-                    "sim_s": median([r["sim_s"] for r in good]),
-                    "place_err_mm": median([r["place_err_mm"] for r in good]),
-                    "drift_mm": median([r["drift_mm"] for r in good]),
-                    "drift_max_mm": max([r["drift_mm"] for r in good], default=None),
-                    "build_ms": median([r["build_ms"] for r in good]),
-                })
+    for (workload, task, n, treatment, engine), rs in groups.items():
+        good = [r for r in rs if r["ok"]]
+        s = {"workload": workload, "task": task, "objects": n, "treatment": treatment, "engine": engine,
+             "runs": len(rs), "ok": len(good),
+             "drift_max_mm": max([r.get("drift_mm", 0) for r in good], default=None)}
+        for f in FIELDS:
+            s[f] = median([r.get(f) for r in good])
+        summary.append(s)
     return summary
 
 
-def lookup(summary, task, engine, n, key="wall_ms"):
+def lookup(summary, workload, task, n, treatment, engine, key="wall_ms"):
     for s in summary:
-        if (s["task"], s["engine"], s["objects"]) == (task, engine, n):
+        if (s["workload"], s["task"], s["objects"], s["treatment"], s["engine"]) == (workload, task, n, treatment,
+                                                                                       engine):
             return s[key]
     return None
 
@@ -135,132 +174,147 @@ def ratio(a, b):
     return a / b if a is not None and b not in (None, 0) else None
 
 
-def compare(summary, engines, tasks, objects):
+def compare(summary, arm_cases, tool_cases):
     ratios = []
-    for task in tasks:
-        for n in objects:
-            skl = lookup(summary, task, "skl", n)
-            same = lookup(summary, task, "skl_tool", n)
-            ratios.append({"task": task, "objects": n,
-                           "skl_over_mujoco": ratio(skl, lookup(summary, task, "mujoco", n)),
-                           "skl_over_bullet": ratio(skl, lookup(summary, task, "bullet", n)),
-                           "skl_tool_over_mujoco": ratio(same, lookup(summary, task, "mujoco", n)),
-                           "skl_tool_over_bullet": ratio(same, lookup(summary, task, "bullet", n))})
-    scaling = {t: ratio(lookup(summary, t, "skl", 30), lookup(summary, t, "skl", 5)) for t in tasks}
+    for task, n in arm_cases:
+        for treatment in TREATMENTS:
+            skl = lookup(summary, "arm", task, n, treatment, "skl")
+            ratios.append({"workload": "arm", "task": task, "objects": n, "treatment": treatment,
+                           "over_mujoco": ratio(skl, lookup(summary, "arm", task, n, treatment, "mujoco")),
+                           "over_bullet": ratio(skl, lookup(summary, "arm", task, n, treatment, "bullet"))})
+    for task, n in tool_cases:
+        skl = lookup(summary, "tool", task, n, "tool", "skl_tool")
+        ratios.append({"workload": "tool", "task": task, "objects": n, "treatment": "tool",
+                       "over_mujoco": ratio(skl, lookup(summary, "tool", task, n, "tool", "mujoco")),
+                       "over_bullet": ratio(skl, lookup(summary, "tool", task, n, "tool", "bullet"))})
+
+    def pick(n):
+        return next((r["over_mujoco"] for r in ratios
+                     if (r["workload"], r["task"], r["objects"], r["treatment"]) == ("arm", "pick", n, "same")), None)
 
     def verdict(value, limit):
         return None if value is None else value <= limit
 
-    pick = lambda n: next((r["skl_tool_over_mujoco"] for r in ratios if (r["task"], r["objects"]) == ("pick", n)), None)
-    drifts = [s["drift_max_mm"] for s in summary if s["task"] == "tower" and s["engine"] == "skl"
-              and s["drift_max_mm"] is not None]
+    scaling = ratio(lookup(summary, "arm", "pick", 30, "same", "skl"), lookup(summary, "arm", "pick", 5, "same", "skl"))
+    stack = lookup(summary, "arm", "stack10", 10, "same", "skl", "placing_ms")
+    drifts = [s["drift_max_mm"] for s in summary if s["workload"] == "arm" and s["task"] in ("tower", "stack10")
+              and s["engine"] == "skl" and s["drift_max_mm"] is not None]
+    drift = max(drifts) if drifts else None
     targets = {
-        "skl_vs_mujoco_n5": {"value": pick(5), "limit": MAX_VS_MUJOCO, "met": verdict(pick(5), MAX_VS_MUJOCO)},
-        "skl_vs_mujoco_n30": {"value": pick(30), "limit": MAX_VS_MUJOCO, "met": verdict(pick(30), MAX_VS_MUJOCO)},
-        "skl_n30_over_n5": {"value": scaling.get("pick"), "limit": MAX_SCALING,
-                            "met": verdict(scaling.get("pick"), MAX_SCALING)},
-        "skl_tower_drift_mm": {"value": max(drifts) if drifts else None, "limit": MAX_DRIFT_MM,
-                               "met": verdict(max(drifts) if drifts else None, MAX_DRIFT_MM)},
+        "pick_n5_vs_mujoco": {"value": pick(5), "limit": MAX_VS_MUJOCO, "met": verdict(pick(5), MAX_VS_MUJOCO)},
+        "pick_n30_vs_mujoco": {"value": pick(30), "limit": MAX_VS_MUJOCO, "met": verdict(pick(30), MAX_VS_MUJOCO)},
+        "pick_n30_over_n5": {"value": scaling, "limit": MAX_SCALING, "met": verdict(scaling, MAX_SCALING)},
+        "stack10_ms": {"value": stack, "limit": MAX_STACK10_MS, "met": verdict(stack, MAX_STACK10_MS)},
+        "stack_drift_mm": {"value": drift, "limit": MAX_DRIFT_MM, "met": verdict(drift, MAX_DRIFT_MM)},
     }
-    return ratios, scaling, targets
+    return ratios, targets
 
 
 def fmt(v, spec="%.1f"):
     return "-" if v is None else spec % v
 
 
-def print_report(summary, ratios, scaling, targets, engines, tasks, objects, info):
+def print_report(summary, ratios, targets, arm_cases, tool_cases, engines, info):
     print("bench/sim: %s repeat(s), median of each; load average %.2f before, %.2f after"
           % (info["repeats"], info["load_before"], info["load_after"]))
-    for task in tasks:
-        print("\n%s task%s" % (task, " (three cubes stacked on B, then 2 s standing)" if task == "tower" else ""))
-        print("  %-9s %4s  %10s  %8s  %8s  %13s  %9s  %5s" % ("engine", "N", "wall ms", "RTF", "sim s",
-                                                           "place err mm", "drift mm", "ok"))
-        for engine in engines:
-            for n in objects:
-                s = next(x for x in summary if (x["task"], x["engine"], x["objects"]) == (task, engine, n))
-                drift = fmt(s["drift_mm"], "%.4f") if task == "tower" else "-"
-                print("  %-9s %4d  %10s  %8s  %8s  %13s  %9s  %5s" % (
-                    engine, n, fmt(s["wall_ms"]), fmt(s["rtf"]), fmt(s["sim_s"], "%.3f"),
-                    fmt(s["place_err_mm"], "%.4f"), drift, "%d/%d" % (s["ok"], s["runs"])))
-    if "skl" not in engines:
-        print("\nskl_bench is missing: no ratios or targets for skl.")
-        return
-    print("\nthe same work: skl_tool (every cube awake, the peers' box tool) over each peer (median wall time)")
+    header = "  %-8s %-6s %9s %9s %9s %7s %9s %10s %9s %9s %6s" % (
+        "engine", "treat.", "wall ms", "ms/pick", "placing", "sim s", "body-s", "us/body-s", "dev mm",
+        "drift mm", "ok")
+
+    def row(s):
+        return "  %-8s %-6s %9s %9s %9s %7s %9s %10s %9s %9s %6s" % (
+            s["engine"], s["treatment"], fmt(s["wall_ms"]), fmt(s["ms_per_pick"]), fmt(s["placing_ms"]),
+            fmt(s["sim_s"], "%.2f"), fmt(s["body_s"], "%.2f"), fmt(s["us_per_body_s"], "%.0f"),
+            fmt(s["final_dev_mm"], "%.3f"), fmt(s["drift_mm"], "%.4f"), "%d/%d" % (s["ok"], s["runs"]))
+
+    if arm_cases:
+        print("\narm workload: skl's arm (7 links + held cube pushing the scene), recorded by skl, replayed by"
+              " the peers")
+        for task, n in arm_cases:
+            print("\n%s, N=%d" % (task, n))
+            print(header)
+            for treatment in TREATMENTS:
+                for engine in ["skl"] + PEERS:
+                    s = [x for x in summary if (x["workload"], x["task"], x["objects"], x["treatment"],
+                                                x["engine"]) == ("arm", task, n, treatment, engine)]
+                    if s:
+                        print(row(s[0]))
+    if tool_cases:
+        print("\ntool workload: workload.h's 3 cm box tool and segment driver; skl_tool and MuJoCo integrate every"
+              " cube, Bullet sleeps (its defaults)")
+        for task, n in tool_cases:
+            print("\n%s, N=%d" % (task, n))
+            print(header)
+            for engine in ["skl_tool"] + PEERS:
+                s = [x for x in summary if (x["workload"], x["task"], x["objects"], x["engine"]) ==
+                     ("tool", task, n, engine)]
+                if s:
+                    print(row(s[0]))
+    print("\nskl over each peer doing the same work (median wall time)")
     for r in ratios:
-        print("  %-5s N=%-3d  skl_tool/MuJoCo %6s   skl_tool/Bullet %6s" % (r["task"], r["objects"],
-                                                                          fmt(r["skl_tool_over_mujoco"], "%.2f"),
-                                                                          fmt(r["skl_tool_over_bullet"], "%.2f")))
-    print("\ndifferent work, not a result: skl's product path (the arm's links colliding, sleeping) over each peer")
-    for r in ratios:
-        print("  %-5s N=%-3d  skl/MuJoCo %6s   skl/Bullet %6s" % (r["task"], r["objects"],
-                                                                fmt(r["skl_over_mujoco"], "%.2f"),
-                                                                fmt(r["skl_over_bullet"], "%.2f")))
-    for task in tasks:
-        print("  %-5s skl N=30 / N=5: %s" % (task, fmt(scaling.get(task), "%.2f")))
-    print("\ntargets")
-    names = {"skl_vs_mujoco_n5": "skl_tool <= %.1fx MuJoCo, pick N=5" % MAX_VS_MUJOCO,
-             "skl_vs_mujoco_n30": "skl_tool <= %.1fx MuJoCo, pick N=30" % MAX_VS_MUJOCO,
-             "skl_n30_over_n5": "skl pick N=30 / N=5 <= %.1f" % MAX_SCALING,
-             "skl_tower_drift_mm": "skl tower drift <= %.1f mm (worst run)" % MAX_DRIFT_MM}
+        print("  %-4s %-7s N=%-3d %-6s  skl/MuJoCo %6s   skl/Bullet %6s" % (
+            r["workload"], r["task"], r["objects"], r["treatment"], fmt(r["over_mujoco"], "%.2f"),
+            fmt(r["over_bullet"], "%.2f")))
+    print("\ntargets (issue 14; arm workload, each engine's sleeping)")
+    names = {"pick_n5_vs_mujoco": "pick N=5: skl <= %.1fx MuJoCo" % MAX_VS_MUJOCO,
+             "pick_n30_vs_mujoco": "pick N=30: skl <= %.1fx MuJoCo" % MAX_VS_MUJOCO,
+             "pick_n30_over_n5": "skl pick N=30 / N=5 <= %.1f" % MAX_SCALING,
+             "stack10_ms": "skl stack10 build <= %.0f ms" % MAX_STACK10_MS,
+             "stack_drift_mm": "skl tower/stack drift <= %.1f mm (worst run)" % MAX_DRIFT_MM}
     for key, t in targets.items():
         state = "not measured" if t["met"] is None else ("met" if t["met"] else "NOT met")
-        print("  %-40s %8s  %s" % (names[key], fmt(t["value"], "%.3f"), state))
+        print("  %-44s %9s  %s" % (names[key], fmt(t["value"], "%.3f"), state))
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--build-dir", default=os.environ.get("SKL_BUILD_DIR", os.path.join(ROOT, "build")),
                     help="a configured build directory (default: $SKL_BUILD_DIR or ./build in the repository)")
-    ap.add_argument("--repeats", type=int, default=5, help="runs per engine, task and N (default 5)")
-    ap.add_argument("--objects", default="5,10,30", help="comma-separated object counts (default 5,10,30)")
-    ap.add_argument("--tasks", default="pick,tower", help="comma-separated tasks (default pick,tower)")
-    ap.add_argument("--smoke", action="store_true", help="1 repeat, N=5 only: a quick check that it works")
+    ap.add_argument("--repeats", type=int, default=5, help="runs per engine and case (default 5)")
+    ap.add_argument("--workloads", default="arm,tool", help="arm and/or tool (default both)")
+    ap.add_argument("--smoke", action="store_true", help="1 repeat, arm pick N=5 only: a quick check that it works")
     ap.add_argument("--json", action="store_true", help="print the raw and summarised results as JSON")
     ap.add_argument("--jobs", type=int, help="parallel build jobs (default: the build tool's)")
     ap.add_argument("--no-build", action="store_true", help="run what is built, do not build")
     args = ap.parse_args()
-    try:
-        objects = [int(x) for x in args.objects.split(",") if x.strip()]
-    except ValueError:
-        ap.error("--objects takes comma-separated integers")
-    tasks = [t.strip() for t in args.tasks.split(",") if t.strip()]
-    if any(t not in TASKS for t in tasks) or not tasks:
-        ap.error("--tasks takes pick and/or tower")
+    workloads = [w.strip() for w in args.workloads.split(",") if w.strip()]
+    if not workloads or any(w not in ("arm", "tool") for w in workloads):
+        ap.error("--workloads takes arm and/or tool")
+    if args.repeats < 1:
+        ap.error("--repeats must be at least 1")
+    arm_cases = ARM_CASES if "arm" in workloads else []
+    tool_cases = TOOL_CASES if "tool" in workloads else []
     if args.smoke:
-        args.repeats, objects = 1, [5]
-    if args.repeats < 1 or not objects or any(n < 3 or n > 40 for n in objects):
-        ap.error("--repeats must be at least 1 and every N in 3..40")
+        args.repeats, arm_cases, tool_cases = 1, [("pick", 5)], []
     args.build_dir = os.path.abspath(args.build_dir)
 
     engines = build(args)
-    info = {"repeats": args.repeats, "objects": objects, "tasks": tasks, "engines": engines,
+    if "skl_tool" not in engines:
+        tool_cases = []
+    info = {"repeats": args.repeats, "arm_cases": arm_cases, "tool_cases": tool_cases, "engines": engines,
             "build_dir": args.build_dir, "load_before": os.getloadavg()[0]}
     runs = []
-    total = args.repeats * len(objects) * len(tasks) * len(engines)
-    for repeat in range(args.repeats):
-        for n in objects:
-            for task in tasks:
-                for engine in engines:
-                    r = run_one(args, engine, task, n, repeat)
-                    runs.append(r)
-                    print("[%d/%d] %-6s %-5s N=%-3d %s" % (
-                        len(runs), total, engine, task, n,
-                        "%.1f ms" % r["wall_ms"] if r["ok"] else "FAILED: " + r["error"]), file=sys.stderr)
+    with tempfile.TemporaryDirectory(prefix="skl-bench-sim-") as tmp:
+        for repeat in range(args.repeats):
+            new = arm_runs(args, engines, arm_cases, repeat, tmp) + tool_runs(args, engines, tool_cases, repeat)
+            for r in new:
+                print("[repeat %d] %-4s %-8s %-7s N=%-3d %-6s %s" % (
+                    repeat, r["workload"], r["engine"], r["task"], r["objects"], r["treatment"],
+                    "%.1f ms" % r["wall_ms"] if r["ok"] else "FAILED: " + r["error"]), file=sys.stderr)
+            runs += new
     info["load_after"] = os.getloadavg()[0]
-    summary = summarise(runs, engines, tasks, objects)
-    ratios, scaling, targets = compare(summary, engines, tasks, objects)
+    summary = summarise(runs)
+    ratios, targets = compare(summary, arm_cases, tool_cases)
     if args.json:
-        json.dump({"info": info, "runs": runs, "summary": summary, "ratios": ratios,
-                   "skl_n30_over_n5": scaling, "targets": targets if "skl" in engines else None},
+        json.dump({"info": info, "runs": runs, "summary": summary, "ratios": ratios, "targets": targets},
                   sys.stdout, indent=1, sort_keys=True)
         print()
     else:
-        print_report(summary, ratios, scaling, targets, engines, tasks, objects, info)
+        print_report(summary, ratios, targets, arm_cases, tool_cases, engines, info)
     failed = [r for r in runs if not r["ok"]]
     for r in failed:
-        print("failed: %s %s N=%d repeat %d: %s" % (r["engine"], r["task"], r["objects"], r["repeat"], r["error"]),
-              file=sys.stderr)
+        print("failed: %s %s %s N=%d %s repeat %d: %s" % (r["workload"], r["engine"], r["task"], r["objects"],
+                                                          r["treatment"], r["repeat"], r["error"]), file=sys.stderr)
     return 1 if failed else 0
 
 

@@ -70,6 +70,7 @@ inline constexpr double k_approach_dz = 0.32;  // m, travel height of E above a 
 inline constexpr double k_travel_z = k_cube_rest_z + k_approach_dz;  // 0.339 m, z of E in transit
 inline constexpr Vec3 k_tool_start = {k_pick_spot[0].x, k_pick_spot[0].y, k_travel_z};  // p_WE
 inline constexpr double k_retreat_dz = 0.10;     // m, tool raise after release
+inline constexpr double k_stack_clearance = 0.05;  // m, least gap between a carried cube and the stack
 inline constexpr double k_mean_speed = 0.3;      // m/s, every segment lasts distance / this
 inline constexpr double k_min_move_s = 0.2;      // s, shortest segment
 // Guarded moves aim this far past the expected contact and stop at the first contact, so they
@@ -84,8 +85,11 @@ inline constexpr double k_rest_window_s = 0.1;      // s, ... this long counts a
 inline constexpr double k_settle_max_s = 2.0;       // s, settle gives up (not a failure) after it
 inline constexpr double k_tower_hold_s = 2.0;       // s, the tower stands this long for the drift
 
-enum class Task { pick, tower };
-inline const char* task_name(Task t) { return t == Task::pick ? "pick" : "tower"; }
+// pick: one pick-and-place; tower: cubes 0, 1, 2 stacked on B; stack10: cubes 0..9 stacked on B.
+enum class Task { pick, tower, stack10 };
+inline const char* task_name(Task t) { return t == Task::pick ? "pick" : t == Task::tower ? "tower" : "stack10"; }
+// Pick-and-places in a task: cubes 0 .. n-1 go onto B in turn, cube k at stack level k.
+inline int task_placements(Task t) { return t == Task::pick ? 1 : t == Task::tower ? 3 : 10; }
 
 // The initial cube centres, p_WBo for cube i (n x 3), in W: cubes 0..2 on the pick spots, the
 // rest from a fixed-seed integer generator on a 1 mm lattice (so every platform gets the same
@@ -147,6 +151,18 @@ inline Scene make_scene(int n_objects) {
       break;
     }
   }
+  return scene;
+}
+
+// The scene of a task: make_scene(n), except stack10's: ten cubes in a row at y = -0.35 m, 4.5 cm
+// apart from x = 0.30 m, far enough from B that the arm reaching for the next cube clears the
+// rising stack (on make_scene(10)'s layout skl's arm meets the 8-cube stack with its wrist
+// reaching for cube 8, a protective stop, as a real arm would).
+inline Scene make_task_scene(Task task, int n_objects) {
+  if (task != Task::stack10) return make_scene(n_objects);
+  if (n_objects != 10) throw std::invalid_argument("the stack10 task has exactly 10 cubes");
+  Scene scene;
+  for (int k = 0; k < 10; ++k) scene.objects.push_back({0.30 + 0.045 * k, -0.35, k_cube_rest_z});
   return scene;
 }
 
@@ -246,8 +262,11 @@ class Driver {
     const Vec3 r_EB = m_w.object_position(obj) - m_tool;  // held cube centre from E, in W
 
     // Lift, carry above B (compensating the grasp offset), lower until the cube touches anything.
-    move("lift", {m_tool.x, m_tool.y, k_travel_z}, Guard::none, obj);
-    move("carry", {k_place_spot.x - r_EB.x, k_place_spot.y - r_EB.y, k_travel_z}, Guard::none, obj);
+    // The held cube clears the stack by k_stack_clearance (k_travel_z up to a 7-cube stack).
+    const double stack_top_z = k_table_top_z + 2.0 * k_cube_half * level;
+    const double travel_z = std::max(k_travel_z, stack_top_z + 2.0 * k_cube_half + k_stack_clearance);
+    move("lift", {m_tool.x, m_tool.y, travel_z}, Guard::none, obj);
+    move("carry", {k_place_spot.x - r_EB.x, k_place_spot.y - r_EB.y, travel_z}, Guard::none, obj);
     const double surface_z = k_table_top_z + 2.0 * k_cube_half * level;
     const double contact_z = surface_z + k_cube_half - r_EB.z;  // E when the cube lands
     if (!move("lower", {m_tool.x, m_tool.y, contact_z - k_guard_overshoot},
@@ -326,7 +345,7 @@ class Driver {
 inline TaskResult run_task(World& world, Task task, bool verbose) {
   TaskResult r;
   Driver d(world, verbose);
-  const int n_place = task == Task::pick ? 1 : 3;
+  const int n_place = task_placements(task);
   for (int k = 0; k < n_place; ++k) {
     r.error = d.pick_and_place(k, k);
     if (!r.error.empty()) {
@@ -334,14 +353,14 @@ inline TaskResult run_task(World& world, Task task, bool verbose) {
       return r;
     }
   }
-  if (task == Task::tower) {
-    Vec3 before[3];
-    for (int k = 0; k < 3; ++k) before[k] = world.object_position(k);
+  if (task != Task::pick) {
+    std::vector<Vec3> before;
+    for (int k = 0; k < n_place; ++k) before.push_back(world.object_position(k));
     d.hold("stand", k_tower_hold_s);
-    for (int k = 0; k < 3; ++k)
+    for (int k = 0; k < n_place; ++k)
       r.drift_mm = std::max(r.drift_mm, 1000.0 * dist_xy(world.object_position(k), before[k]));
     // The tower must actually stand: each cube one edge above the one below it, near B.
-    for (int k = 0; k < 3 && r.error.empty(); ++k) {
+    for (int k = 0; k < n_place && r.error.empty(); ++k) {
       const Vec3 p = world.object_position(k);
       if (std::abs(p.z - (k_cube_rest_z + 2.0 * k_cube_half * k)) > 0.005 || dist_xy(p, k_place_spot) > 0.01)
         r.error = "tower: cube " + std::to_string(k) + " is not in the stack";
@@ -378,13 +397,13 @@ inline int parse_args(int argc, char** argv, const char* program, Options& o, bo
   stop = false;
   auto usage = [&](std::FILE* f) {
     std::fprintf(f,
-                 "usage: %s --task pick|tower [--objects N] [--repeats R] [--verbose]\n"
-                 "  Runs the bench/sim tabletop workload R times (default 1) with N cubes (3..%d,\n"
-                 "  default 5; pick also takes 1 or 2) and prints one JSON object per repeat.\n"
+                 "usage: %s --task pick|tower|stack10 [--objects N] [--repeats R] [--verbose]\n"
+                 "  Runs the bench/sim tabletop workload R times (default 1) with N cubes (1..%d,\n"
+                 "  default 5; tower needs 3, stack10 10) and prints one JSON object per repeat.\n"
                  "  --verbose logs every phase to stderr.\n",
                  program, k_max_objects);
   };
-  bool have_task = false;
+  bool have_task = false, have_objects = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&]() -> const char* { return i + 1 < argc ? argv[++i] : nullptr; };
@@ -398,8 +417,9 @@ inline int parse_args(int argc, char** argv, const char* program, Options& o, bo
       const char* v = value();
       if (v && std::strcmp(v, "pick") == 0) o.task = Task::pick;
       else if (v && std::strcmp(v, "tower") == 0) o.task = Task::tower;
+      else if (v && std::strcmp(v, "stack10") == 0) o.task = Task::stack10;
       else {
-        std::fprintf(stderr, "%s: --task must be pick or tower\n", program);
+        std::fprintf(stderr, "%s: --task must be pick, tower or stack10\n", program);
         stop = true;
         return 2;
       }
@@ -407,6 +427,7 @@ inline int parse_args(int argc, char** argv, const char* program, Options& o, bo
     } else if (a == "--objects" || a == "--repeats") {
       const char* v = value();
       int& dst = a == "--objects" ? o.objects : o.repeats;
+      have_objects = have_objects || a == "--objects";
       const int hi = a == "--objects" ? k_max_objects : 1000000;
       if (!v || !parse_int(v, 1, hi, dst)) {
         std::fprintf(stderr, "%s: %s needs an integer in 1..%d\n", program, a.c_str(), hi);
@@ -426,8 +447,15 @@ inline int parse_args(int argc, char** argv, const char* program, Options& o, bo
     stop = true;
     return 2;
   }
-  if (o.task == Task::tower && o.objects < 3) {
-    std::fprintf(stderr, "%s: the tower task needs --objects 3 or more\n", program);
+  if (o.task == Task::stack10 && !have_objects) o.objects = 10;
+  if (o.task == Task::stack10 && o.objects != 10) {
+    std::fprintf(stderr, "%s: the stack10 task has exactly 10 cubes (--objects 10)\n", program);
+    stop = true;
+    return 2;
+  }
+  if (o.objects < task_placements(o.task)) {
+    std::fprintf(stderr, "%s: the %s task needs --objects %d or more\n", program, task_name(o.task),
+                 task_placements(o.task));
     stop = true;
     return 2;
   }
@@ -449,7 +477,7 @@ int bench_main(int argc, char** argv, const char* engine, MakeWorld make_world) 
   auto ms = [](Clock::duration d) { return std::chrono::duration<double, std::milli>(d).count(); };
   int status = 0;
   try {
-    const Scene scene = make_scene(o.objects);
+    const Scene scene = make_task_scene(o.task, o.objects);
     for (int rep = 0; rep < o.repeats; ++rep) {
       const auto t_build = Clock::now();
       auto world = make_world(scene);
