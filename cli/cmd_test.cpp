@@ -80,6 +80,7 @@ std::string summary_line(const engine::TestRun& run) {
   std::string s = std::to_string(run.passed()) + " passed, " + std::to_string(run.failed()) + " failed";
   if (run.flaky()) s += ", " + std::to_string(run.flaky()) + " flaky";
   if (run.skipped()) s += ", " + std::to_string(run.skipped()) + " skipped";
+  if (run.known_bad()) s += ", " + std::to_string(run.known_bad()) + " known-bad (not counted)";
   return s;
 }
 
@@ -90,9 +91,10 @@ std::string junit_xml(const engine::TestRun& run) {
     fail = err = skip = 0;
     ms = 0;
     for (const auto* r : v) {
-      fail += r->outcome == engine::Outcome::fail || r->outcome == engine::Outcome::flaky;
-      err += r->outcome == engine::Outcome::error;
-      skip += r->outcome == engine::Outcome::skip;
+      const bool known_bad = !r->known_bad.empty();  // reported as skipped: the data is wrong
+      fail += !known_bad && (r->outcome == engine::Outcome::fail || r->outcome == engine::Outcome::flaky);
+      err += !known_bad && r->outcome == engine::Outcome::error;
+      skip += known_bad || r->outcome == engine::Outcome::skip;
       ms += r->rollout_ms;
     }
   };
@@ -115,6 +117,12 @@ std::string junit_xml(const engine::TestRun& run) {
            "\" time=\"" + secs(r->rollout_ms) + "\"";
       std::string body;
       for (const auto& d : details(*r)) body += d + "\n";
+      if (!r->known_bad.empty()) {
+        x += ">\n      <skipped message=\"" + xml_escape("KNOWN-BAD: " + r->known_bad + " (" +
+                                                       std::string(engine::to_string(r->outcome)) + ")") + "\"/>\n";
+        x += "    </testcase>\n";
+        continue;
+      }
       switch (r->outcome) {
         case engine::Outcome::pass: x += "/>\n"; continue;
         case engine::Outcome::skip: x += ">\n      <skipped message=\"" + xml_escape(r->reason) + "\"/>\n"; break;
@@ -140,12 +148,13 @@ std::string tap(const engine::TestRun& run) {
   int n = 0;
   for (const auto& r : run.results) {
     ++n;
-    bool ok = r.outcome == engine::Outcome::pass || r.outcome == engine::Outcome::skip;
+    bool ok = r.outcome == engine::Outcome::pass || r.outcome == engine::Outcome::skip || !r.known_bad.empty();
     std::string desc = r.skill + " " + r.task_id + ": " + first_line(r.instruction);
     for (char& c : desc)
       if (c == '#') c = ' ';  // '#' starts a TAP directive
     t += std::string(ok ? "ok " : "not ok ") + std::to_string(n) + " - " + desc;
-    if (r.outcome == engine::Outcome::skip) t += " # SKIP " + first_line(r.reason);
+    if (!r.known_bad.empty()) t += " # SKIP KNOWN-BAD: " + r.known_bad + " (" + std::string(engine::to_string(r.outcome)) + ")";
+    else if (r.outcome == engine::Outcome::skip) t += " # SKIP " + first_line(r.reason);
     t += "\n";
     if (!ok) {
       // The YAML block right after the test line (TAP 13), the diagnostics as comment lines.
@@ -248,8 +257,10 @@ int run_test(const TestCliOptions& c) {
   for (const auto& r : run->results) {
     std::string res = std::string(engine::to_string(r.outcome));
     if (r.outcome == engine::Outcome::flaky) res += " " + std::to_string(r.passed) + "/" + std::to_string(r.trials);
+    if (!r.known_bad.empty()) res = "KNOWN-BAD " + res;
     text += res + std::string(res.size() < 6 ? 6 - res.size() : 1, ' ') + " " + (r.skill.empty() ? "(no skill)" : r.skill) + "  " +
             r.task_id + "  " + first_line(r.instruction) + (r.cached ? "  (cached)" : "") + "\n";
+    if (!r.known_bad.empty()) text += "        KNOWN-BAD: " + r.known_bad + " (not counted)\n";
     if (r.outcome != engine::Outcome::pass)
       for (const auto& d : details(r)) text += "        " + d + "\n";
   }

@@ -843,8 +843,8 @@ Result<AcceptResult> accept(Repo& repo, TeachContext& ctx, bool force) {
   o.skills = {s.skill};
   o.skill_sources = {{s.skill, source}};
   SKL_TRY(TestRun run, run_tests(repo, o));
-  for (const auto& t : run.results)
-    if (t.outcome != Outcome::pass && t.outcome != Outcome::skip)
+  for (const auto& t : run.results)  // a task whose recorded data is known to be wrong does not count
+    if (t.outcome != Outcome::pass && t.outcome != Outcome::skip && t.known_bad.empty())
       out.failing.push_back({t.task_id, t.instruction, t.skill, std::string(to_string(t.outcome)), t.reason});
   if (!out.failing.empty() && !force) return out;
   out.forced = !out.failing.empty();

@@ -192,13 +192,22 @@ std::string_view to_string(Outcome o) {
   return "?";
 }
 
-int TestRun::passed() const { return static_cast<int>(std::count_if(results.begin(), results.end(), [](auto& r) { return r.outcome == Outcome::pass; })); }
-int TestRun::failed() const {
-  return static_cast<int>(std::count_if(results.begin(), results.end(), [](auto& r) { return r.outcome == Outcome::fail || r.outcome == Outcome::error; }));
+namespace {
+int count_of(const std::vector<TaskResult>& v, std::initializer_list<Outcome> outcomes) {
+  return static_cast<int>(std::count_if(v.begin(), v.end(), [&](const TaskResult& r) {
+    return r.known_bad.empty() && std::find(outcomes.begin(), outcomes.end(), r.outcome) != outcomes.end();
+  }));
 }
-int TestRun::flaky() const { return static_cast<int>(std::count_if(results.begin(), results.end(), [](auto& r) { return r.outcome == Outcome::flaky; })); }
-int TestRun::skipped() const { return static_cast<int>(std::count_if(results.begin(), results.end(), [](auto& r) { return r.outcome == Outcome::skip; })); }
-int TestRun::errors() const { return static_cast<int>(std::count_if(results.begin(), results.end(), [](auto& r) { return r.outcome == Outcome::error; })); }
+}  // namespace
+
+int TestRun::passed() const { return count_of(results, {Outcome::pass}); }
+int TestRun::failed() const { return count_of(results, {Outcome::fail, Outcome::error}); }
+int TestRun::flaky() const { return count_of(results, {Outcome::flaky}); }
+int TestRun::skipped() const { return count_of(results, {Outcome::skip}); }
+int TestRun::errors() const { return count_of(results, {Outcome::error}); }
+int TestRun::known_bad() const {
+  return static_cast<int>(std::count_if(results.begin(), results.end(), [](auto& r) { return !r.known_bad.empty(); }));
+}
 
 std::vector<std::string> with_callers(const std::map<std::string, std::vector<std::string>>& calls,
                                       const std::vector<std::string>& names) {
@@ -226,7 +235,7 @@ Json to_json(const TaskResult& r) {
   return {{"task", r.task_id},   {"skill", r.skill},         {"skill_id", r.skill_id}, {"instruction", r.instruction},
           {"result", to_string(r.outcome)}, {"passed", r.passed}, {"trials", r.trials}, {"reason", r.reason},
           {"trial_results", trials}, {"cached", r.cached}, {"cache_key", r.cache_key}, {"rollout_ms", r.rollout_ms},
-          {"pictures", r.pictures}};
+          {"pictures", r.pictures}, {"known_bad", r.known_bad.empty() ? Json(nullptr) : Json(r.known_bad)}};
 }
 
 Result<TaskResult> task_result_from_json(const Json& j) {
@@ -271,7 +280,7 @@ Json to_json(const TestRun& run) {
           {"tasks", tasks},
           {"summary",
            {{"passed", run.passed()}, {"failed", run.failed()}, {"flaky", run.flaky()}, {"skipped", run.skipped()},
-            {"errors", run.errors()}, {"total", run.results.size()}}},
+            {"errors", run.errors()}, {"known_bad", run.known_bad()}, {"total", run.results.size()}}},
           {"rollouts", run.rollouts},
           {"cached", run.cached},
           {"jobs", run.jobs},
@@ -379,6 +388,7 @@ Result<TestRun> run_tests(Repo& repo, const TestOptions& o) {
     tr.skill = te.skill_name;
     tr.skill_id = te.task.skill_id;
     tr.instruction = te.task.instruction;
+    tr.known_bad = te.task.known_bad;
     tr.cache_key = cache_key(te.task, sources, calls, te.skill_name, o, tol);
     if (o.use_cache) {
       std::ifstream f(cache_dir + tr.cache_key + ".json", std::ios::binary);
@@ -391,6 +401,7 @@ Result<TestRun> run_tests(Repo& repo, const TestOptions& o) {
             cached->cached = true;
             cached->skill = tr.skill;  // names may have changed, the behaviour has not
             cached->instruction = tr.instruction;
+            cached->known_bad = tr.known_bad;
             cached->pictures.clear();
             tr = std::move(*cached);
             ++run.cached;

@@ -63,6 +63,9 @@ struct TaskResult {
   std::string cache_key;
   double rollout_ms = 0;            // sum of the trials' rollout times (when run, or when cached: then)
   std::vector<std::string> pictures;  // expected.png, actual.png of a failing task
+  // The task's recorded data is known to be wrong (format::Task::known_bad): the task still runs
+  // and shows its outcome, but the counts below, the exit status and the accept gate leave it out.
+  std::string known_bad;
 };
 
 struct TestRun {
@@ -74,7 +77,8 @@ struct TestRun {
   double wall_ms = 0;
   double runtime_start_ms = 0;      // starting skl-runtime (interpreter, numpy, scipy), once per run
   std::vector<std::string> scope_skills;  // the skills whose tasks are in scope, sorted
-  int passed() const, failed() const, flaky() const, skipped() const, errors() const;
+  // Counts of the results not marked known-bad; known_bad() counts those.
+  int passed() const, failed() const, flaky() const, skipped() const, errors() const, known_bad() const;
 };
 
 Result<TestRun> run_tests(Repo& repo, const TestOptions& opts);

@@ -229,7 +229,15 @@ Result<Scene> scene_from_json(const Json& j, std::string_view source) {
 
 // ---- tasks ----------------------------------------------------------------------------------
 
+static Json to_json_fields(const Task& t);
+
 Json to_json(const Task& t) {
+  Json j = to_json_fields(t);
+  if (!t.known_bad.empty()) j["known_bad"] = t.known_bad;
+  return j;
+}
+
+static Json to_json_fields(const Task& t) {
   return {{"format_version", k_task_format},
           {"id", t.id},
           {"skill", t.skill_id},
@@ -247,7 +255,7 @@ Result<Task> task_from_json(const Json& j, std::string_view source) {
   return guarded<Task>(source, [&] {
     Fields f(j, "$");
     f.only({"format_version", "id", "skill", "instruction", "scene", "code", "final_scene", "checks", "seeds",
-            "provenance", "created"});
+            "provenance", "created", "known_bad"});
     check_format_version(f, k_task_format, "task record");
     Task t;
     t.id = f.str("id");
@@ -283,6 +291,9 @@ Result<Task> task_from_json(const Json& j, std::string_view source) {
       }
     }
     t.created = f.opt_str("created");
+    t.known_bad = f.opt_str("known_bad");
+    if (f.has("known_bad") && t.known_bad.empty()) fail_at("$.known_bad", "must not be empty when present");
+    if (t.known_bad.find('\n') != std::string::npos) fail_at("$.known_bad", "must be one line");
     return t;
   });
 }

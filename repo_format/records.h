@@ -88,6 +88,10 @@ struct Task {
   std::map<std::string, long long> seeds;
   std::map<std::string, std::string> provenance;
   std::string created;
+  // Why the recorded data cannot be trusted (an imported example with a stale initial scene, a
+  // truncated or missing final scene, a call of a skill defined nowhere): `skl test` shows the
+  // task as KNOWN-BAD and the accept gate does not count it. Empty: none.
+  std::string known_bad;
 };
 Json to_json(const Task& t);
 Result<Task> task_from_json(const Json& j, std::string_view source);

@@ -13,7 +13,7 @@ target_link_libraries(skl_runtime PUBLIC skl_sim skl_repo_format)
 
 # runtime/python/*.py, in load order (imports first), compiled into skl-runtime.
 set(SKL_PY_FILES skl_policy.py skl_parsing.py utils/__init__.py utils/core_types.py utils/core_primitives.py
-                 skl_runner.py)
+                 skl_runner.py skl_capread.py)
 set(SKL_PY_DEPS)
 foreach(f ${SKL_PY_FILES})
   list(APPEND SKL_PY_DEPS ${CMAKE_CURRENT_SOURCE_DIR}/python/${f})

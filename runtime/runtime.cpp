@@ -723,4 +723,20 @@ Result<Json> Runtime::parse(const std::string& what, const std::string& code, co
   return z.value("result", Json::object());
 }
 
+Result<Json> Runtime::unpickle(const std::string& kind, const std::string& bytes) {
+  if (bytes.size() > (64u << 20)) return Error{ErrorKind::invalid, "the pickle is larger than 64 MB", ""};
+  static const char* digits = "0123456789abcdef";
+  std::string hex;
+  hex.reserve(2 * bytes.size());
+  for (unsigned char c : bytes) hex.push_back(digits[c >> 4]), hex.push_back(digits[c & 15]);
+  Impl& m = *m_impl;
+  std::uint64_t id = m.next_id++;
+  Json msg = {{"op", "unpickle"}, {"id", id}, {"kind", kind}, {"data", std::move(hex)}};
+  if (!proto::send_message(m.sock, msg.dump(), true))
+    return env_error(std::string("cannot send to the Python runtime: ") + std::strerror(errno));
+  SKL_TRY(Json z, m.receive_for(id));
+  if (z.contains("error")) return Error{ErrorKind::invalid, z.value("error", std::string()), ""};
+  return z.value("result", Json::object());
+}
+
 }  // namespace skl::runtime

@@ -113,8 +113,16 @@ class Runtime {
 
   // Parsing helpers (runtime/python/skl_parsing.py), run in skl-runtime with Python's ast.
   // what: "split" (one function + flat task code; args: expected function name), "header",
-  // "calls", "check". Returns the helper's JSON object.
+  // "calls", "check", "cap_convert" (a cap_options skill file as one function; arg: its name),
+  // "free_calls" (called names the code does not define and Python does not provide).
+  // Returns the helper's JSON object.
   Result<format::Json> parse(const std::string& what, const std::string& code, const std::string& arg = "");
+
+  // Reads one cap_options pickle (kind "example": example.pkl, "skill": skill.pkl) as plain data
+  // (runtime/python/skl_capread.py, "read"), in a confined child of skl-runtime: a pickle is
+  // untrusted, and one that refers to anything but cap_options' records, numpy arrays, scipy
+  // rotations and uuids is refused. ErrorKind::invalid with the reader's message for a bad pickle.
+  Result<format::Json> unpickle(const std::string& kind, const std::string& bytes);
 
   // python version, landlock ABI, preloaded modules; with the persistent runtime also
   // daemon: {pid, socket, started (this call started it)}.

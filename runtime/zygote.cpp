@@ -526,6 +526,7 @@ class Zygote {
     try {
       if (op == "rollout") return start_rollout(id, j);
       if (op == "parse") return parse(id, j);
+      if (op == "unpickle") return unpickle(id, j);
       if (op == "shutdown") shutdown_and_exit();
     } catch (std::exception& e) {
       return respond({{"id", id}, {"error", e.what()}});
@@ -535,17 +536,130 @@ class Zygote {
 
   void parse(std::uint64_t id, const Json& j) {
     std::string what = j.at("what").get<std::string>();
-    if (what != "split" && what != "header" && what != "calls" && what != "check")
+    if (what != "split" && what != "header" && what != "calls" && what != "check" && what != "cap_convert" &&
+        what != "free_calls")
       return respond({{"id", id}, {"error", "unknown parse helper '" + what + "'"}});
     py::object helpers = py::module_::import("skl_parsing");
     py::object r;
     std::string code = j.at("code").get<std::string>(), arg = j.value("arg", "");
     try {
-      r = what == "split" ? helpers.attr("split")(code, arg) : helpers.attr(what.c_str())(code);
+      r = what == "split" || what == "cap_convert" ? helpers.attr(what.c_str())(code, arg) : helpers.attr(what.c_str())(code);
     } catch (py::error_already_set& e) {
       return respond({{"id", id}, {"error", std::string("parse helper failed: ") + e.what()}});
     }
     respond({{"id", id}, {"result", to_json(r)}});
+  }
+
+  // A cap_options pickle (hex in "data", kind "example" or "skill") read by skl_capread.py in a
+  // child confined like a code process (rlimits: 1 GiB more address space, 20 s CPU; Landlock;
+  // seccomp): a pickle is untrusted input, so it is never loaded in this process. The child
+  // writes one message to a pipe; after 30 s wall it is killed.
+  void unpickle(std::uint64_t id, const Json& j) {
+    const std::string kind = j.at("kind").get<std::string>(), hex = j.at("data").get<std::string>();
+    if (kind != "example" && kind != "skill") return respond({{"id", id}, {"error", "unknown pickle kind '" + kind + "'"}});
+    std::string data;
+    if (hex.size() % 2 != 0) return respond({{"id", id}, {"error", "bad pickle data"}});
+    data.reserve(hex.size() / 2);
+    auto nibble = [](char c) { return c >= '0' && c <= '9' ? c - '0' : c >= 'a' && c <= 'f' ? c - 'a' + 10 : -1; };
+    for (size_t i = 0; i < hex.size(); i += 2) {
+      int hi = nibble(hex[i]), lo = nibble(hex[i + 1]);
+      if (hi < 0 || lo < 0) return respond({{"id", id}, {"error", "bad pickle data"}});
+      data.push_back(static_cast<char>(hi * 16 + lo));
+    }
+    std::string scratch = m_scratch_parent + "/skl-unpickle-XXXXXX";
+    if (!::mkdtemp(scratch.data()))
+      return respond({{"id", id}, {"error", "cannot create a scratch directory: " + std::string(std::strerror(errno))}});
+    auto cleanup = [&] {
+      std::error_code ec;
+      std::filesystem::remove_all(scratch, ec);
+    };
+    int rp[2];
+    if (::pipe2(rp, O_CLOEXEC) != 0) {
+      cleanup();
+      return respond({{"id", id}, {"error", std::string("pipe: ") + std::strerror(errno)}});
+    }
+    std::fflush(nullptr);
+    PyOS_BeforeFork();
+    pid_t parent = ::getpid();
+    pid_t pid = ::fork();
+    if (pid == 0) {
+      PyOS_AfterFork_Child();
+      ::prctl(PR_SET_PDEATHSIG, SIGKILL);
+      if (::getppid() != parent) std::_Exit(73);
+      ::setpgid(0, 0);
+      int out = ::fcntl(rp[1], F_DUPFD, 100), devnull = ::open("/dev/null", O_RDWR);
+      if (out < 0 || devnull < 0) std::_Exit(75);
+      ::dup2(devnull, 0), ::dup2(devnull, 1), ::dup2(devnull, 2), ::dup2(out, 3);
+      ::syscall(SYS_close_range, 4u, ~0u, 0u);
+      if (::chdir(scratch.c_str()) != 0) std::_Exit(74);
+      ::signal(SIGXFSZ, SIG_IGN);
+      sandbox::ChildLimits limits;
+      limits.address_space_bytes = m_base_vsize + (1ull << 30);
+      limits.cpu_sec = 20;
+      Json reply;
+      if (auto err = sandbox::confine(m_prepared, scratch, limits, /*scope_signals=*/true); !err.empty()) {
+        reply = {{"error", "cannot confine the pickle reader: " + err}};
+      } else {
+        try {
+          py::object r = py::module_::import("skl_capread").attr("read_message")(py::bytes(data), kind);
+          reply = to_json(r);
+        } catch (py::error_already_set& e) {
+          reply = {{"error", std::string("the pickle reader failed: ") + e.what()}};
+        } catch (std::exception& e) {
+          reply = {{"error", std::string("the pickle reader failed: ") + e.what()}};
+        }
+      }
+      proto::send_message(3, reply.dump(-1, ' ', false, Json::error_handler_t::replace));
+      std::_Exit(0);
+    }
+    PyOS_AfterFork_Parent();
+    ::close(rp[1]);
+    if (pid < 0) {
+      ::close(rp[0]);
+      cleanup();
+      return respond({{"id", id}, {"error", std::string("fork: ") + std::strerror(errno)}});
+    }
+    // Everything the child writes, until it closes the pipe or the deadline passes.
+    std::string got;
+    bool timed_out = false;
+    auto deadline = Clock::now() + std::chrono::seconds(30);
+    for (;;) {
+      auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now()).count();
+      if (left <= 0) {
+        timed_out = true;
+        break;
+      }
+      pollfd pf{rp[0], POLLIN, 0};
+      int n = ::poll(&pf, 1, static_cast<int>(std::min<long long>(left, 1000)));
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) continue;
+      char buf[65536];
+      ssize_t r = ::read(rp[0], buf, sizeof buf);
+      if (r < 0 && errno == EINTR) continue;
+      if (r <= 0) break;
+      got.append(buf, static_cast<size_t>(r));
+      if (got.size() > (64u << 20)) break;  // far more than any record holds
+    }
+    ::close(rp[0]);
+    ::kill(-pid, SIGKILL), ::kill(pid, SIGKILL);
+    int status = 0;
+    ::waitpid(pid, &status, 0);
+    cleanup();
+    if (timed_out) return respond({{"id", id}, {"error", "reading the pickle took longer than 30 s: stopped"}});
+    Json reply;
+    if (got.size() >= 4) {
+      std::uint32_t len = static_cast<std::uint8_t>(got[0]) | static_cast<std::uint8_t>(got[1]) << 8 |
+                          static_cast<std::uint8_t>(got[2]) << 16 | static_cast<std::uint32_t>(static_cast<std::uint8_t>(got[3])) << 24;
+      if (len == got.size() - 4) reply = Json::parse(got.substr(4), nullptr, false);
+    }
+    if (reply.is_discarded() || !reply.is_object() || (!reply.contains("result") && !reply.contains("error"))) {
+      std::string why = WIFSIGNALED(status) ? std::string("it was killed by ") + strsignal(WTERMSIG(status))
+                                            : "it ended without an answer";
+      if (WIFSIGNALED(status) && WTERMSIG(status) == SIGXCPU) why = "it used more than 20 s of CPU";
+      return respond({{"id", id}, {"error", "the pickle reader failed: " + why}});
+    }
+    if (reply.contains("error")) return respond({{"id", id}, {"error", reply.value("error", std::string("?"))}});
+    respond({{"id", id}, {"result", reply["result"]}});
   }
 
   // A forked child, set up up to the point where it needs its request: std fds, pipes, its

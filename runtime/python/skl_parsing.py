@@ -159,3 +159,130 @@ def check(code, filename="<code>"):
     for c in (n for n in tree.body if isinstance(n, ast.ClassDef)):
         problems.append({"line": c.lineno, "message": f"line {c.lineno}: defines class '{c.name}'; not allowed"})
     return {"problems": problems, "calls": called_names(tree)}
+
+
+# ---- cap_options skill files (skl import cap-options) --------------------------------------------
+
+# Modules whose names every rollout's namespace already holds: importing them is a no-op there.
+_NAMESPACE_MODULES = ("utils.core_types", "utils.core_primitives", "utils")
+
+
+def _is_docstring(node):
+    return isinstance(node, ast.Expr) and isinstance(getattr(node, "value", None), ast.Constant) and \
+        isinstance(node.value.value, str)
+
+
+def _multiline_strings(node):
+    """Lines of string constants in `node` that span lines and are not docstrings."""
+    docs = set()
+    for n in ast.walk(node):
+        if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef, ast.Module)) and n.body and \
+                _is_docstring(n.body[0]):
+            docs.add(id(n.body[0].value))
+    return sorted(n.lineno for n in ast.walk(node) if isinstance(n, ast.Constant) and isinstance(n.value, str)
+                  and n.end_lineno != n.lineno and id(n) not in docs)
+
+
+def cap_convert(code, name):
+    """A cap_options skill file as one skl skill (SPEC §11, docs/IMPORT.md): the top-level
+    `def NAME(` keeps its header; imports of utils.core_types/core_primitives are dropped (every
+    rollout has those names), other imports, helper functions, classes and top-level statements
+    move, in their order, to the top of the function's body; a module docstring becomes the
+    function's docstring when it has none (else it is dropped). Returns {"source", "conversions"
+    (one line each), "defs" (the other top-level functions), "calls"} or {"error"}."""
+    filename = "skills/%s/code.py" % name
+    tree, err = parse(code, filename)
+    if err:
+        return {"error": err["message"] + (" (line %d)" % err["line"] if err.get("line") else "")}
+    lines = code.splitlines()
+    body = list(tree.body)
+    module_doc = None
+    if body and _is_docstring(body[0]):
+        module_doc = body.pop(0)
+    fns = [n for n in body if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef)) and n.name == name]
+    if not fns:
+        found = ", ".join("'%s'" % n.name for n in body if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef)))
+        return {"error": "the file defines no function '%s' (functions: %s)" % (name, found or "none")}
+    fn = fns[-1]  # as Python: a later definition replaces an earlier one
+    conversions, moved, defs = [], [], []
+    for n in body:
+        if n is fn:
+            continue
+        if isinstance(n, ast.ImportFrom) and not n.level and (n.module or "") in _NAMESPACE_MODULES:
+            conversions.append("line %d: dropped 'from %s import ...' (every rollout has those names)" %
+                               (n.lineno, n.module))
+            continue
+        if isinstance(n, ast.Import) and all(a.name in _NAMESPACE_MODULES and a.asname is None for a in n.names):
+            conversions.append("line %d: dropped 'import %s' (every rollout has those names)" %
+                               (n.lineno, ", ".join(a.name for a in n.names)))
+            continue
+        if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            defs.append(n.name)
+            what = "function '%s'" % n.name if n.name != name else "an earlier definition of '%s'" % name
+            if n.name == name:
+                conversions.append("line %d: dropped %s (the later one is the one that ran)" % (n.lineno, what))
+                continue
+            conversions.append("line %d: moved %s into %s()" % (n.lineno, what, name))
+        elif isinstance(n, (ast.Import, ast.ImportFrom)):
+            conversions.append("line %d: moved the import into %s()" % (n.lineno, name))
+        elif isinstance(n, ast.ClassDef):
+            conversions.append("line %d: moved class '%s' into %s()" % (n.lineno, n.name, name))
+        else:
+            conversions.append("line %d: moved a top-level statement into %s()" % (n.lineno, name))
+        bad = _multiline_strings(n)
+        if bad:
+            return {"error": "line %d: a string spanning lines would change if moved into %s(): convert the file "
+                             "by hand" % (bad[0], name)}
+        moved.append(n)
+    start = fn.decorator_list[0].lineno if fn.decorator_list else fn.lineno
+    first = fn.body[0]
+    if first.lineno == fn.lineno:
+        return {"error": "line %d: the body of '%s' is on its def line: convert the file by hand" % (fn.lineno, name)}
+    has_doc = _is_docstring(first)
+    header_end = first.end_lineno if has_doc else first.lineno - 1
+    body_line = fn.body[1] if has_doc and len(fn.body) > 1 else first
+    indent = lines[body_line.lineno - 1][:len(lines[body_line.lineno - 1]) - len(lines[body_line.lineno - 1].lstrip())] \
+        or "    "
+    out = lines[start - 1:header_end]
+    if module_doc is not None:
+        if has_doc:
+            conversions.append("line %d: dropped the module docstring (%s() has its own)" % (module_doc.lineno, name))
+        else:
+            doc = ast.get_docstring(tree, clean=True) or ""
+            out.append(indent + '"""' + doc.replace("\\", "\\\\").replace('"""', '\\"\\"\\"').replace("\n", "\n" + indent)
+                       + '"""')
+            conversions.append("line %d: the module docstring became %s()'s docstring" % (module_doc.lineno, name))
+    for n in moved:
+        s = n.decorator_list[0].lineno if getattr(n, "decorator_list", None) else n.lineno
+        for ln in lines[s - 1:n.end_lineno]:
+            out.append(indent + ln if ln.strip() else "")
+    out.extend(lines[header_end:fn.end_lineno])
+    source = "\n".join(out) + "\n"
+    new_tree, err = parse(source, filename)
+    if err:
+        return {"error": "the converted source does not parse: %s (line %d)" % (err["message"], err.get("line", 0))}
+    return {"source": source, "conversions": conversions, "defs": defs, "calls": called_names(new_tree)}
+
+
+def free_calls(code, filename="<code>"):
+    """Names the code calls that it does not define itself (functions, classes, assignments,
+    imports, loop and comprehension variables) and that are not Python builtins: what must come
+    from the namespace (primitives, types) or from skills. {"calls": [...]} or {"error"}."""
+    import builtins
+    tree, err = parse(code, filename)
+    if err:
+        return {"error": err}
+    defined = set()
+    for n in ast.walk(tree):
+        if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+            defined.add(n.name)
+            for a in n.args.args + n.args.kwonlyargs + n.args.posonlyargs if not isinstance(n, ast.ClassDef) else []:
+                defined.add(a.arg)
+        elif isinstance(n, ast.Name) and isinstance(n.ctx, ast.Store):
+            defined.add(n.id)
+        elif isinstance(n, (ast.Import, ast.ImportFrom)):
+            for a in n.names:
+                defined.add((a.asname or a.name).split(".")[0])
+        elif isinstance(n, ast.arg):
+            defined.add(n.arg)
+    return {"calls": [c for c in called_names(tree) if c not in defined and not hasattr(builtins, c)]}

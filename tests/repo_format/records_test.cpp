@@ -140,6 +140,23 @@ TEST(Task, WithoutFinalScene) {
   EXPECT_FALSE(back->final_scene.has_value());
 }
 
+// known_bad: written only when set (older records keep their bytes), read back, and one
+// non-empty line when present.
+TEST(Task, KnownBadIsOptionalAndOneLine) {
+  Task t = sample_task();
+  EXPECT_FALSE(to_json(t).contains("known_bad"));
+  t.known_bad = "stale initial scene; no final scene";
+  Json j = to_json(t);
+  EXPECT_EQ(j.at("known_bad"), "stale initial scene; no final scene");
+  auto back = task_from_json(j, task_path(t.id));
+  ASSERT_TRUE(back) << back.error().message;
+  EXPECT_EQ(back->known_bad, t.known_bad);
+  j["known_bad"] = "";
+  EXPECT_EQ(error_of(task_from_json(j, "t.json")), "t.json: $.known_bad: must not be empty when present");
+  j["known_bad"] = "two\nlines";
+  EXPECT_EQ(error_of(task_from_json(j, "t.json")), "t.json: $.known_bad: must be one line");
+}
+
 TEST(RepoConfig, RoundTrip) {
   RepoConfig c;
   c.primitive_api = "cap_options-2";

@@ -1,0 +1,495 @@
+// skl import cap-options: see cap_options.h and docs/IMPORT.md.
+#include "engine/import/cap_options.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include "engine/git.h"
+#include "engine/repo_impl.h"
+#include "engine/skills.h"
+#include "repo_format/message.h"
+#include "repo_format/records.h"
+#include "runtime/runtime.h"
+
+namespace skl::engine {
+
+namespace fs = std::filesystem;
+using format::Json;
+
+namespace {
+
+// What a rollout's namespace provides (runtime/python/utils): never a missing skill.
+const std::set<std::string> k_namespace = {
+    "get_objects", "get_object_pose", "get_object_size", "get_object_color", "get_bbox", "get_end_effector_pose",
+    "put_first_on_second", "move_end_effector_to", "pick", "activate_end_effector", "release_end_effector",
+    "check_grasp", "say", "get_point_at_distance_and_rotation_from_point", "RobotError", "Point3D", "Pose",
+    "Rotation", "TaskObject", "AABBBoundingBox", "Workspace"};
+
+constexpr std::uintmax_t k_max_file = 64u << 20;
+constexpr double k_moved_m = 0.01;  // an object counts as moved beyond this x-y distance
+
+Result<std::string> read_file(const fs::path& p) {
+  std::error_code ec;
+  auto size = fs::file_size(p, ec);
+  if (ec) return Error::invalid("cannot read " + p.string() + ": " + ec.message());
+  if (size > k_max_file) return Error::invalid(p.string() + " is larger than 64 MB");
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  if (!in && !in.eof()) return Error::invalid("cannot read " + p.string());
+  return s.str();
+}
+
+struct CapSkill {
+  std::string name, code;  // code.py
+  std::vector<std::string> examples;
+  bool core = false;
+};
+
+struct CapExample {
+  std::string uuid, task, code;
+  std::optional<std::string> skill_code;
+  Json initial, final;  // arrays of objects, final may be null
+};
+
+std::string str_at(const Json& j, const char* key) {
+  auto it = j.find(key);
+  return it != j.end() && it->is_string() ? it->get<std::string>() : std::string();
+}
+
+// One object of a config as the reader returned it; throws std::runtime_error with a message.
+format::SceneObject scene_object(const Json& o, std::vector<std::string>& notes) {
+  auto fail = [](const std::string& m) { throw std::runtime_error(m); };
+  if (!o.is_object()) fail("an object is not a record");
+  auto nums = [&](const char* key) {
+    std::vector<double> v;
+    auto it = o.find(key);
+    if (it == o.end() || !it->is_array()) fail(std::string("an object has no ") + key);
+    for (const Json& x : *it) {
+      if (!x.is_number() || !std::isfinite(x.get<double>())) fail(std::string("an object's ") + key + " is not numbers");
+      v.push_back(x.get<double>());
+    }
+    return v;
+  };
+  format::SceneObject so;
+  so.id = str_at(o, "id");
+  if (so.id.empty()) fail("an object has no id");
+  so.type = str_at(o, "type");
+  if (so.type != "block" && so.type != "cylinder" && so.type != "zone")
+    fail("object " + so.id + " has type '" + so.type + "' (block, cylinder or zone)");
+  so.category = str_at(o, "category");
+  if (so.category != "rigid" && so.category != "fixed") fail("object " + so.id + " has category '" + so.category + "'");
+  so.color = str_at(o, "color");
+  std::vector<double> size = nums("size"), pos = nums("position"), q = nums("quaternion");
+  if (size.size() == 6 && so.type == "zone") {
+    char buf[200];
+    std::snprintf(buf, sizeof buf, "zone %s: size stored as a 6-tuple (%g, %g, %g, %g, %g, %g); imported as (%g, %g, %g)",
+                  so.id.c_str(), size[0], size[1], size[2], size[3], size[4], size[5], size[0], size[1],
+                  size[2] > 0 ? size[2] : 0.001);
+    notes.push_back(buf);
+    size = {size[0], size[1], size[2] > 0 ? size[2] : 0.001};
+  }
+  if (size.size() != 3) fail("object " + so.id + " has " + std::to_string(size.size()) + " size values");
+  for (double s : size)
+    if (!(s > 0)) fail("object " + so.id + " has a size that is not positive");
+  if (pos.size() != 3 || q.size() != 4) fail("object " + so.id + " has no pose");
+  double n = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+  if (std::abs(n - 1) > 1e-3) fail("object " + so.id + "'s rotation is not a unit quaternion");
+  so.size = {size[0], size[1], size[2]};
+  so.position = {pos[0], pos[1], pos[2]};
+  so.quaternion = {q[0] / n, q[1] / n, q[2] / n, q[3] / n};
+  return so;
+}
+
+format::Scene scene_of(const Json& objects, std::vector<std::string>& notes) {
+  format::Scene s;
+  if (!objects.is_array()) throw std::runtime_error("the configuration has no object list");
+  std::set<std::string> ids;
+  for (const Json& o : objects) {
+    s.objects.push_back(scene_object(o, notes));
+    if (!ids.insert(s.objects.back().id).second) throw std::runtime_error("object id " + s.objects.back().id + " appears twice");
+  }
+  return s;
+}
+
+const format::SceneObject* by_id(const format::Scene& s, const std::string& id) {
+  for (const auto& o : s.objects)
+    if (o.id == id) return &o;
+  return nullptr;
+}
+
+std::string join(const std::vector<std::string>& v, const std::string& sep = ", ") {
+  std::string out;
+  for (const auto& s : v) out += (out.empty() ? "" : sep) + s;
+  return out;
+}
+
+}  // namespace
+
+Json to_json(const CapImportReport& r) {
+  Json skills = Json::array(), defects = Json::array();
+  for (const auto& s : r.skills)
+    skills.push_back({{"name", s.name}, {"id", s.id}, {"versions", s.versions}, {"tasks", s.tasks},
+                      {"conversions", s.conversions}});
+  for (const auto& d : r.defects) defects.push_back({{"kind", d.kind}, {"where", d.where}, {"detail", d.detail}});
+  return {{"repository", r.repo_dir}, {"branch", r.branch}, {"commits", r.commits}, {"skills", skills},
+          {"primitives", r.primitives}, {"examples", r.examples}, {"tasks", r.tasks}, {"known_bad", r.known_bad},
+          {"defects", defects}};
+}
+
+Result<CapImportReport> import_cap_options(const CapImportOptions& opts, runtime::Runtime& rt, const OpContext& ctx) {
+  auto progress = [&](const std::string& m) {
+    if (opts.progress) opts.progress(m);
+  };
+  const fs::path mem = opts.memory_dir;
+  const fs::path skills_dir = mem / "skill_library" / "skills", examples_dir = mem / "example_library" / "examples";
+  std::error_code ec;
+  if (!fs::is_directory(mem, ec))
+    return Error::invalid("'" + opts.memory_dir + "' is not a directory", "give the cap_options memory folder");
+  if (!fs::is_directory(skills_dir, ec) && !fs::is_directory(examples_dir, ec))
+    return Error::invalid("'" + opts.memory_dir + "' is not a cap_options memory: it has neither "
+                          "skill_library/skills/ nor example_library/examples/",
+                          "give the folder that holds skill_library/ and example_library/");
+  {
+    fs::path target = fs::absolute(opts.repo_dir, ec);
+    if (fs::exists(target, ec) && !(fs::is_directory(target, ec) && fs::is_empty(target, ec)))
+      return Error::invalid("'" + opts.repo_dir + "' exists and is not an empty directory",
+                            "give a new directory for the imported repository");
+  }
+  CapImportReport rep;
+  auto defect = [&](std::string kind, std::string where, std::string detail) {
+    rep.defects.push_back({std::move(kind), std::move(where), std::move(detail)});
+  };
+
+  // ---- read the memory (pickles in the sandbox) ------------------------------------------------
+  auto sorted_dirs = [&](const fs::path& d) {
+    std::vector<fs::path> out;
+    if (fs::is_directory(d, ec))
+      for (const auto& e : fs::directory_iterator(d, ec))
+        if (e.is_directory(ec) && !e.is_symlink(ec)) out.push_back(e.path());
+    std::sort(out.begin(), out.end());
+    return out;
+  };
+  std::map<std::string, CapSkill> skills;
+  for (const fs::path& d : sorted_dirs(skills_dir)) {
+    const std::string dir_name = d.filename().string(), where = "skill " + dir_name;
+    auto pkl = read_file(d / "skill.pkl");
+    auto code = read_file(d / "code.py");
+    if (!pkl || !code) {
+      defect("unreadable", where, !pkl ? pkl.error().message : code.error().message);
+      continue;
+    }
+    auto j = rt.unpickle("skill", *pkl);
+    if (!j) {
+      if (j.error().kind != ErrorKind::invalid) return j.error();
+      defect("unreadable", where, "skill.pkl: " + j.error().message);
+      continue;
+    }
+    CapSkill s;
+    s.name = str_at(*j, "name");
+    s.code = *code;
+    s.core = j->value("is_core_primitive", false);
+    if (j->contains("task_examples") && (*j)["task_examples"].is_array())
+      for (const Json& e : (*j)["task_examples"])
+        if (e.is_string()) s.examples.push_back(e.get<std::string>());
+    if (s.name != dir_name) {
+      defect("unreadable", where, "skill.pkl names the skill '" + s.name + "': the folder's name is used");
+      s.name = dir_name;
+    }
+    if (auto st = format::check_skill_name(s.name); !st) {
+      defect("unreadable", where, st.error().message);
+      continue;
+    }
+    skills[s.name] = std::move(s);
+  }
+  std::map<std::string, CapExample> examples;
+  std::vector<fs::path> example_dirs = sorted_dirs(examples_dir);
+  int done = 0;
+  for (const fs::path& d : example_dirs) {
+    if (++done % 10 == 0 || done == static_cast<int>(example_dirs.size()))
+      progress("reading examples " + std::to_string(done) + "/" + std::to_string(example_dirs.size()));
+    const std::string where = "example " + d.filename().string();
+    auto pkl = read_file(d / "example.pkl");
+    if (!pkl) {
+      defect("unreadable", where, pkl.error().message);
+      continue;
+    }
+    auto j = rt.unpickle("example", *pkl);
+    if (!j) {
+      if (j.error().kind != ErrorKind::invalid) return j.error();
+      defect("unreadable", where, "example.pkl: " + j.error().message);
+      continue;
+    }
+    CapExample e;
+    e.uuid = str_at(*j, "id");
+    e.task = str_at(*j, "task");
+    e.code = str_at(*j, "code");
+    if (j->contains("skill_code") && (*j)["skill_code"].is_string()) e.skill_code = (*j)["skill_code"].get<std::string>();
+    e.initial = j->value("initial", Json());
+    e.final = j->value("final", Json());
+    if (e.uuid.empty()) e.uuid = d.filename().string();
+    if (e.task.empty()) {
+      // code.py's first line: "# TASK: <text>".
+      if (auto c = read_file(d / "code.py"); c && c->rfind("# TASK:", 0) == 0)
+        e.task = c->substr(7, c->find('\n') == std::string::npos ? std::string::npos : c->find('\n') - 7);
+      while (!e.task.empty() && (e.task.front() == ' ')) e.task.erase(0, 1);
+    }
+    for (const std::string* text : {&e.task, &e.code})
+      if (auto p = format::utf8_problem(*text, "the text"); !p.empty()) e.task.clear();
+    if (e.task.empty() || e.code.empty()) {
+      defect("unreadable", where, e.task.empty() ? "it has no task text" : "it has no code");
+      continue;
+    }
+    examples[e.uuid] = std::move(e);
+  }
+  rep.examples = static_cast<int>(examples.size());
+
+  // ---- skills: core primitives, conversion, dependency order ------------------------------------
+  struct Converted {
+    std::string source, error;
+    std::vector<std::string> conversions, defs, calls;
+  };
+  std::map<std::pair<std::string, std::string>, Converted> convert_cache;
+  auto convert = [&](const std::string& name, const std::string& code) -> const Converted& {
+    auto key = std::make_pair(name, code);
+    auto it = convert_cache.find(key);
+    if (it != convert_cache.end()) return it->second;
+    Converted c;
+    auto j = rt.parse("cap_convert", code, name);
+    if (!j) c.error = j.error().message;
+    else if (j->contains("error")) c.error = (*j)["error"].is_string() ? (*j)["error"].get<std::string>() : (*j)["error"].dump();
+    else {
+      c.source = str_at(*j, "source");
+      for (const char* k : {"conversions", "defs", "calls"})
+        for (const Json& x : j->value(k, Json::array()))
+          if (x.is_string()) (k[0] == 'c' && k[1] == 'o' ? c.conversions : k[0] == 'd' ? c.defs : c.calls).push_back(x.get<std::string>());
+    }
+    return convert_cache.emplace(key, std::move(c)).first->second;
+  };
+  std::vector<std::string> names;
+  std::map<std::string, std::string> helper_home;  // helper def -> the skill whose file defines it
+  for (auto it = skills.begin(); it != skills.end();) {
+    if (it->second.core) {
+      rep.primitives.push_back(it->first);
+      if (!k_namespace.count(it->first))
+        defect("unreadable", "skill " + it->first, "a core primitive skl does not have: its callers will fail");
+      it = skills.erase(it);
+      continue;
+    }
+    const Converted& c = convert(it->first, it->second.code);
+    if (!c.error.empty()) {
+      defect("unconvertible", "skill " + it->first, "code.py: " + c.error);
+      it = skills.erase(it);
+      continue;
+    }
+    for (const auto& h : c.defs) helper_home.emplace(h, it->first);
+    names.push_back(it->first);
+    ++it;
+  }
+  // Callees first (a skill's tasks run with what it calls already there); cycles by name.
+  std::vector<std::string> order;
+  {
+    std::set<std::string> placed, visiting;
+    std::function<void(const std::string&)> visit = [&](const std::string& n) {
+      if (placed.count(n) || visiting.count(n)) return;
+      visiting.insert(n);
+      for (const auto& callee : convert(n, skills[n].code).calls)
+        if (skills.count(callee) && callee != n) visit(callee);
+      visiting.erase(n);
+      placed.insert(n);
+      order.push_back(n);
+    };
+    for (const auto& n : names) visit(n);
+  }
+
+  // ---- examples to skills --------------------------------------------------------------------
+  std::map<std::string, std::string> owner;  // example uuid -> skill name
+  for (const auto& n : order)
+    for (const auto& e : skills[n].examples) {
+      if (!examples.count(e)) {
+        defect("unreadable", "skill " + n, "learned example " + e + ", which the memory does not hold (or could not be read)");
+        continue;
+      }
+      owner.emplace(e, n);
+    }
+  std::map<std::string, std::vector<std::string>> free_calls_cache;
+  auto free_calls = [&](const std::string& code) -> const std::vector<std::string>& {
+    auto it = free_calls_cache.find(code);
+    if (it != free_calls_cache.end()) return it->second;
+    std::vector<std::string> out;
+    if (auto j = rt.parse("free_calls", code); j && j->contains("calls"))
+      for (const Json& x : (*j)["calls"])
+        if (x.is_string()) out.push_back(x.get<std::string>());
+    return free_calls_cache.emplace(code, std::move(out)).first->second;
+  };
+  for (const auto& [id, e] : examples) {
+    if (owner.count(id)) continue;
+    for (const auto& c : free_calls(e.code))
+      if (skills.count(c)) {
+        owner[id] = c;
+        break;
+      }
+    if (!owner.count(id))
+      defect("no-skill", "example " + id, "no skill learned it and its code calls none: not imported");
+  }
+
+  // ---- the repository and its history ---------------------------------------------------------
+  progress("creating " + opts.repo_dir);
+  SKL_TRY(Repo repo, Repo::init(opts.repo_dir, ctx));
+  rep.repo_dir = repo.workdir();
+  RepoImpl& r = repo.impl();
+  std::map<std::string, CapSkillReport> skill_reports;
+  Status written = r.write_op("import", "import cap-options " + opts.memory_dir, [&](Writer& w) -> Status {
+    std::map<std::string, format::SkillMeta> metas;
+    std::set<std::string> meta_written;
+    auto meta_of = [&](const std::string& name) -> format::SkillMeta& {
+      format::SkillMeta& m = metas[name];
+      if (m.id.empty()) m.id = format::new_skill_id(), m.name = name, m.created = now_rfc3339();
+      return m;
+    };
+    std::map<std::string, std::string> committed;  // name -> source at the tip
+    auto commit = [&](const std::string& name, const std::string* source, const format::Task* task,
+                      const std::string& subject, const std::string& body) -> Status {
+      std::vector<FileEdit> edits;
+      format::SkillMeta& meta = meta_of(name);
+      bool meta_changed = meta_written.insert(name).second;
+      if (source && committed[name] != *source) {
+        auto doc = check_skill_source(name, *source, false);
+        std::string description = doc ? *doc : "";
+        if (description != meta.description) meta.description = description, meta_changed = true;
+        if (meta.status == format::SkillStatus::proposed) meta.status = format::SkillStatus::implemented, meta_changed = true;
+        edits.push_back({format::skill_source_path(name), *source});
+        committed[name] = *source;
+        ++skill_reports[name].versions;
+      }
+      if (task) {
+        if (meta.status != format::SkillStatus::accepted) meta.status = format::SkillStatus::accepted, meta_changed = true;
+        edits.push_back({format::task_path(task->id), format::canonical(format::to_json(*task))});
+      }
+      if (meta_changed) edits.push_back({format::skill_meta_path(name), format::canonical(format::to_json(meta))});
+      if (edits.empty()) return ok();
+      format::CommitMessage msg;
+      msg.subject = subject;
+      msg.body = body;
+      msg.add(format::k_trailer_event, "import");
+      msg.add(format::k_trailer_skill, name);
+      msg.add(format::k_trailer_skill_id, meta.id);
+      if (task) msg.add(format::k_trailer_task, task->id);
+      SKL_TRY(git_oid id, w.commit(edits, msg));
+      (void)id;
+      ++rep.commits;
+      return ok();
+    };
+    for (const auto& name : order) {
+      const CapSkill& s = skills[name];
+      CapSkillReport& sr = skill_reports[name];
+      sr.name = name;
+      const Converted& current = convert(name, s.code);
+      sr.conversions = current.conversions;
+      std::string version = current.source;  // what an example without skill_code ran with
+      std::vector<std::string> mine;
+      for (const auto& e : s.examples)
+        if (owner.count(e) && owner[e] == name) mine.push_back(e);
+      for (const auto& [id, o] : owner)
+        if (o == name && std::find(s.examples.begin(), s.examples.end(), id) == s.examples.end()) mine.push_back(id);
+      if (!mine.empty() && examples[mine.front()].skill_code) version = convert(name, *examples[mine.front()].skill_code).source;
+      for (const auto& eid : mine) {
+        const CapExample& e = examples[eid];
+        const std::string where = "example " + eid;
+        std::string version_note;
+        if (e.skill_code) {
+          const Converted& c = convert(name, *e.skill_code);
+          if (!c.error.empty()) {
+            defect("unconvertible", where, "its skill_code of " + name + ": " + c.error + "; imported with the version before");
+          } else {
+            version = c.source;
+          }
+        }
+        format::Task t;
+        t.id = format::new_task_id();
+        t.instruction = e.task;
+        t.code = e.code;
+        t.created = now_rfc3339();
+        t.provenance = {{"source", "cap_options"}, {"cap_options_example", eid}};
+        std::vector<std::string> bad, notes;
+        try {
+          t.scene = scene_of(e.initial, notes);
+          if (!e.final.is_null()) t.final_scene = scene_of(e.final, notes);
+        } catch (std::exception& ex) {
+          defect("unreadable", where, ex.what());
+          continue;
+        }
+        std::sort(notes.begin(), notes.end());
+        notes.erase(std::unique(notes.begin(), notes.end()), notes.end());  // the same zone in both scenes
+        for (const auto& n : notes) defect("zone-size", where, n);
+        if (!t.final_scene) {
+          bad.push_back("no final scene");
+          defect("no-final", where, "it has no final scene");
+        } else {
+          std::vector<std::string> missing, moved_fixed;
+          for (const auto& o : t.scene.objects) {
+            const format::SceneObject* f = by_id(*t.final_scene, o.id);
+            if (!f) {
+              missing.push_back(o.id);
+              continue;
+            }
+            bool moved = std::hypot(f->position[0] - o.position[0], f->position[1] - o.position[1]) > k_moved_m;
+            if (o.category == "fixed" && moved) moved_fixed.push_back(o.id);
+          }
+          if (!missing.empty()) {
+            bad.push_back("truncated final scene");
+            defect("truncated-final", where, "the final scene lacks object" + std::string(missing.size() > 1 ? "s " : " ") +
+                                                 join(missing) + " (popped from the live list by the code?)");
+          }
+          // Code cannot move a fixed object: one that moved means the initial scene was captured
+          // before a re-randomised retry. (Which rigid objects the code touched only a rollout tells.)
+          if (!moved_fixed.empty()) {
+            bad.push_back("stale initial scene");
+            defect("stale-initial", where, "fixed object" + std::string(moved_fixed.size() > 1 ? "s " : " ") +
+                                               join(moved_fixed) + " moved between the initial and the final scene");
+          }
+        }
+        std::vector<std::string> nowhere;
+        std::set<std::string> calls;
+        for (const auto& c : free_calls(e.code)) calls.insert(c);
+        for (const auto& c : free_calls(version)) calls.insert(c);
+        for (const auto& c : calls)
+          if (!skills.count(c) && !k_namespace.count(c) && c != name)
+            nowhere.push_back(c + (helper_home.count(c) ? " (a helper inside " + helper_home[c] + "'s file)" : ""));
+        if (!nowhere.empty()) {
+          bad.push_back("calls " + join(nowhere) + ", defined nowhere in the memory");
+          defect("missing-skill", where, "calls " + join(nowhere) + ", defined nowhere in the memory");
+        }
+        t.known_bad = join(bad, "; ");
+        if (!t.known_bad.empty()) ++rep.known_bad;
+        // The record must be one skl reads back (a scene skl cannot use is a defect, not a commit).
+        t.skill_id = meta_of(name).id;
+        if (auto st = format::validate_record(format::task_path(t.id), format::canonical(format::to_json(t))); !st) {
+          defect("unreadable", where, st.error().message);
+          continue;
+        }
+        std::string body = "cap_options example " + eid + (e.skill_code ? "" : " (recorded without skill_code)");
+        if (!t.known_bad.empty()) body += "\nKNOWN-BAD: " + t.known_bad;
+        SKL_TRY_STATUS(commit(name, &version, &t, "import " + name + ": " + first_line(e.task), body));
+        ++sr.tasks;
+        ++rep.tasks;
+      }
+      // End with the skill's code.py.
+      SKL_TRY_STATUS(commit(name, &current.source, nullptr, "import " + name + ": code.py",
+                            current.conversions.empty() ? "the skill's current code.py"
+                                                        : "the skill's current code.py, converted:\n" + join(current.conversions, "\n")));
+      sr.id = meta_of(name).id;
+    }
+    return ok();
+  });
+  SKL_TRY_STATUS(written);
+  for (const auto& name : order) rep.skills.push_back(skill_reports[name]);
+  return rep;
+}
+
+}  // namespace skl::engine

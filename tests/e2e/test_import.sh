@@ -1,0 +1,82 @@
+# skl import cap-options on a generated memory (tests/support/make_cap_memory.py): skills converted
+# to one function, examples as tasks, each skill's history rebuilt (log, diff, bisect naming the
+# commit where a signature change broke an old example), every data defect reported and marked
+# KNOWN-BAD, hostile pickles refused without running, bad input changing nothing.
+source "$(dirname "$0")/lib.sh"
+jq_() { /usr/bin/python3 -c "import json,sys; d=json.load(sys.stdin); $1" <<<"$OUT"; }
+
+MEM="$SANDBOX/memory"
+MARKER="$SANDBOX/pwned"
+/usr/bin/python3 "$SKL_SOURCE_DIR/tests/support/make_cap_memory.py" "$MEM" --malicious --marker "$MARKER" ||
+  fail "the memory generator failed"
+cd "$SANDBOX"
+
+# Bad input: no memory, not a memory, a non-empty target. Nothing is created.
+expect_rc 2 skl import cap-options "$SANDBOX/nowhere" lib
+contains "$ERR" "is not a directory"
+mkdir empty_dir
+expect_rc 2 skl import cap-options empty_dir lib
+contains "$ERR" "is not a cap_options memory"
+mkdir full && echo x >full/file
+expect_rc 2 skl import cap-options "$MEM" full
+contains "$ERR" "exists and is not an empty directory"
+[ ! -e lib ] || fail "a failed import created lib/"
+
+expect_ok skl import cap-options "$MEM" lib --json
+REPORT=$OUT
+[ ! -e "$MARKER" ] || fail "a hostile pickle ran code: $MARKER exists"
+equals "$(jq_ 'print(sorted(s["name"] for s in d["skills"]))')" \
+  "['build_tower', 'col_of', 'inspect_scene', 'make_line', 'place_in_zone', 'row_of', 'stack_blocks']" "imported skills"
+equals "$(jq_ 'print(d["primitives"], d["tasks"], d["known_bad"])')" "['put_first_on_second'] 13 4" "primitives, tasks, known-bad"
+equals "$(jq_ 'print({s["name"]: s["versions"] for s in d["skills"]}["stack_blocks"], {s["name"]: s["versions"] for s in d["skills"]}["make_line"])')" \
+  "3 2" "versions rebuilt from the examples' skill_code and code.py"
+# Every defect kind, with the example it is in.
+kinds() { jq_ "print(sorted(set(x['kind'] for x in d['defects'])))"; }
+equals "$(kinds)" "['missing-skill', 'no-final', 'stale-initial', 'truncated-final', 'unreadable', 'zone-size']" "defect kinds"
+contains "$(jq_ 'print([x["detail"] for x in d["defects"] if x["kind"] == "missing-skill"])')" "calls old_sweep, defined nowhere"
+refused=$(jq_ 'print(sum(1 for x in d["defects"] if x["kind"] == "unreadable" and "refused" in x["detail"]))')
+equals "$refused" "4" "the four code-running pickles (os.system, eval, nested, the skill) refused"
+contains "$(jq_ 'print([x["detail"] for x in d["defects"] if x["kind"] == "unreadable"])')" "more memory than allowed"
+contains "$(jq_ 'print([x["detail"] for x in d["defects"] if x["kind"] == "unreadable"])')" "truncated"
+
+cd lib
+# The conversions: one function per skill file, helpers and imports inside it.
+for f in skills/*.py; do
+  equals "$(grep -c '^def ' "$f")" "1" "$f holds one top-level function"
+done
+contains "$(cat skills/build_tower.py)" '    def _above(pose, n):'
+not_contains "$(cat skills/place_in_zone.py)" 'from utils'
+contains "$(cat skills/place_in_zone.py)" '    import numpy as np'
+contains "$(cat skills/build_tower.py)" '"""Stacks blocks into a tower, the first at the bottom."""'
+[ ! -e skills/put_first_on_second.py ] || fail "the core primitive became a skill"
+
+# History: log and diff of a skill's versions.
+expect_ok skl log stack_blocks --oneline
+equals "$(grep -c 'import stack_blocks' <<<"$OUT")" "3" "three commits changed stack_blocks"
+expect_ok skl diff stack_blocks@1 stack_blocks@2
+contains "$OUT" '+    """Put block top on block bottom, centred."""'
+expect_ok git log -1 --format=%B HEAD~1
+contains "$OUT" "Skl-Event: import"
+
+# skl test: the old make_line example fails on the new signature; KNOWN-BAD tasks are shown and
+# not counted.
+expect_rc 1 skl test
+contains "$OUT" "8 passed, 1 failed, 4 known-bad (not counted)"
+contains "$OUT" "missing 1 required positional argument: 'axis'"
+contains "$OUT" "KNOWN-BAD: stale initial scene (not counted)"
+contains "$OUT" "KNOWN-BAD: truncated final scene (not counted)"
+contains "$OUT" "KNOWN-BAD: no final scene (not counted)"
+contains "$OUT" "KNOWN-BAD: calls old_sweep, defined nowhere in the memory (not counted)"
+expect_rc 1 skl test --json
+equals "$(jq_ 'print(d["summary"]["known_bad"], d["summary"]["failed"])')" "4 1" "JSON counts"
+LINE1=$(jq_ 'print([t["task"] for t in d["tasks"] if t["result"] == "ERROR" and not t["known_bad"]][0])')
+
+# bisect names the import commit where make_line gained its parameter.
+BREAK=$(git log --format='%H %s' | awk '/import make_line: line the blocks up along y/ { print $1 }')
+expect_ok skl bisect "$LINE1"
+contains "$OUT" "$BREAK is the first commit where task $LINE1 fails"
+contains "$OUT" "event: import"
+
+# The whole import is one operation.
+expect_ok skl undo
+equals "$(git rev-list --count HEAD)" "1" "undo leaves the first commit only"
