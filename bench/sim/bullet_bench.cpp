@@ -179,7 +179,8 @@ class BulletWorld final : public skl_bench::World {
 // skl's recorded arm (replay.h) in Bullet: the same world settings as BulletWorld; each link a
 // kinematic btCylinderShapeZ (radius, half length; 1 mm margin) moved through its motion state
 // to the recording's frame at the end of each step; the suction a btFixedConstraint from the cup
-// (the last link) to the cube. Cubes sleep as Bullet's defaults say, or never (awake).
+// (the last link) to the cube. Cubes start asleep (they rest on the table, as skl's do) and sleep
+// as Bullet's defaults say, or are never asleep (awake).
 class BulletReplay final : public skl_bench::ReplayWorld {
  public:
   BulletReplay(const skl_bench::Recording& rec, bool awake) : m_awake(awake) {
@@ -211,7 +212,9 @@ class BulletReplay final : public skl_bench::ReplayWorld {
     for (const Vec3& p : rec.initial) {
       btRigidBody* cube =
           add_body(m_shapes.back().get(), k_cube_mass, btTransform(btQuaternion::getIdentity(), bt(p)), nullptr);
-      if (awake) cube->setActivationState(DISABLE_DEACTIVATION);
+      // At rest on the table: asleep from the start, as skl's cubes are (what touches it wakes it);
+      // awake: never asleep.
+      cube->setActivationState(awake ? DISABLE_DEACTIVATION : ISLAND_SLEEPING);
       m_cubes.push_back(cube);
     }
     m_welds.resize(m_cubes.size());
@@ -235,12 +238,15 @@ class BulletReplay final : public skl_bench::ReplayWorld {
     const btTransform X_CB = cup->getWorldTransform().inverse() * cube->getWorldTransform();
     m_welds[obj] = std::make_unique<btFixedConstraint>(*cup, *cube, X_CB, btTransform::getIdentity());
     m_world->addConstraint(m_welds[obj].get(), /*disableCollisionsBetweenLinkedBodies=*/true);
+    // The held cube touches no link, as in skl (kinematic pairs have no contact there).
+    for (btRigidBody* link : m_links) cube->setIgnoreCollisionCheck(link, true);
     cube->setActivationState(DISABLE_DEACTIVATION);
   }
   void release(int obj) override {
     if (!m_welds[obj]) return;
     m_world->removeConstraint(m_welds[obj].get());
     m_welds[obj].reset();
+    for (btRigidBody* link : m_links) m_cubes[obj]->setIgnoreCollisionCheck(link, false);
     if (!m_awake) m_cubes[obj]->forceActivationState(ACTIVE_TAG);
     m_cubes[obj]->activate(true);
   }

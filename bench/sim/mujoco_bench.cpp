@@ -204,6 +204,11 @@ class MujocoWorld final : public skl_bench::World {
 // cubes and the table as above; the suction is a weld from the cup (the last link) to the cube,
 // like the tool's. MuJoCo 2.2.2 integrates every cube at every step (it has no sleeping), so
 // --awake changes nothing here.
+//
+// Contact filter, as skl's: a link touches cubes (link contype 2 against a cube's conaffinity
+// 1|2), never the table or another link, and the held cube touches no link (its conaffinity drops
+// to 1 while welded: skl holds it kinematically, and kinematic pairs have no contact there).
+constexpr int k_cube_affinity = 3, k_held_affinity = 1;
 std::string make_replay_mjcf(const skl_bench::Recording& rec) {
   using namespace skl_bench;
   std::string x;
@@ -223,15 +228,15 @@ std::string make_replay_mjcf(const skl_bench::Recording& rec) {
   for (int k = 0; k < rec.links(); ++k) {
     const LinkPose& l = rec.frames[0].links[static_cast<size_t>(k)];
     add("    <body name=\"link%d\" mocap=\"true\" pos=\"%.17g %.17g %.17g\" quat=\"%.17g %.17g %.17g %.17g\">"
-        "<geom type=\"cylinder\" size=\"%.17g %.17g\" mass=\"0.1\"/></body>\n",
+        "<geom type=\"cylinder\" size=\"%.17g %.17g\" mass=\"0.1\" contype=\"2\" conaffinity=\"0\"/></body>\n",
         k, l.p.x, l.p.y, l.p.z, l.q.w, l.q.x, l.q.y, l.q.z, rec.radius[static_cast<size_t>(k)],
         rec.half_length[static_cast<size_t>(k)]);
   }
   for (int i = 0; i < rec.objects(); ++i) {
     const Vec3& p = rec.initial[static_cast<size_t>(i)];
     add("    <body name=\"cube%d\" pos=\"%.17g %.17g %.17g\"><freejoint/>"
-        "<geom type=\"box\" size=\"%g %g %g\" mass=\"%g\"/></body>\n",
-        i, p.x, p.y, p.z, k_cube_half, k_cube_half, k_cube_half, k_cube_mass);
+        "<geom type=\"box\" size=\"%g %g %g\" mass=\"%g\" contype=\"1\" conaffinity=\"%d\"/></body>\n",
+        i, p.x, p.y, p.z, k_cube_half, k_cube_half, k_cube_half, k_cube_mass, k_cube_affinity);
   }
   add("  </worldbody>\n  <equality>\n");
   for (int i = 0; i < rec.objects(); ++i)
@@ -256,6 +261,7 @@ class MujocoReplay final : public skl_bench::ReplayWorld {
     for (int i = 0; i < m_n; ++i) {
       const int body = mj_name2id(m, mjOBJ_BODY, ("cube" + std::to_string(i)).c_str());
       m_cube_qpos.push_back(m->jnt_qposadr[m->body_jntadr[body]]);
+      m_cube_geom.push_back(m->body_geomadr[body]);
       m_weld.push_back(mj_name2id(m, mjOBJ_EQUALITY, ("hold" + std::to_string(i)).c_str()));
     }
     mj_forward(m, m_data.get());
@@ -289,8 +295,12 @@ class MujocoReplay final : public skl_bench::ReplayWorld {
     mju_rotVecQuat(data + 3, r_W, qc_inv);
     mju_mulQuat(data + 6, qc_inv, q + 3);
     m->eq_active[m_weld[obj]] = 1;
+    m->geom_conaffinity[m_cube_geom[obj]] = k_held_affinity;
   }
-  void release(int obj) override { m_model->eq_active[m_weld[obj]] = 0; }
+  void release(int obj) override {
+    m_model->eq_active[m_weld[obj]] = 0;
+    m_model->geom_conaffinity[m_cube_geom[obj]] = k_cube_affinity;
+  }
   Vec3 object_position(int obj) const override {
     const double* q = m_data->qpos + m_cube_qpos[obj];
     return {q[0], q[1], q[2]};
@@ -301,7 +311,7 @@ class MujocoReplay final : public skl_bench::ReplayWorld {
   int m_n;
   std::unique_ptr<mjModel, ModelDeleter> m_model;
   std::unique_ptr<mjData, DataDeleter> m_data;
-  std::vector<int> m_link_mocap, m_cube_qpos, m_weld;
+  std::vector<int> m_link_mocap, m_cube_qpos, m_cube_geom, m_weld;
 };
 
 }  // namespace

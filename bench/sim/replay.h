@@ -19,8 +19,11 @@
 // (held, then L times x y z qw qx qy qz).
 #pragma once
 
+#include <bit>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <memory>
 #include <stdexcept>
@@ -76,55 +79,106 @@ inline void write_recording(const std::string& path, const Recording& rec) {
     throw std::runtime_error(path + ": write failed: " + std::strerror(errno));
 }
 
-// Reads a recording; anything malformed (another magic, counts out of range, a short file,
-// non-finite numbers, a held index out of range) throws std::runtime_error naming the path.
+// Reads a recording; anything malformed (another magic, a header that is not exactly the one
+// above, counts out of range, a file shorter or longer than its header says, non-finite numbers,
+// positions beyond 10 m, links larger than 1 m, rotations that are not unit quaternions, a held
+// index out of range) throws std::runtime_error naming the path. The file's size is checked
+// against the header before anything is allocated.
 inline Recording read_recording(const std::string& path) {
+  static_assert(std::endian::native == std::endian::little, "recordings are little-endian doubles");
   std::unique_ptr<std::FILE, int (*)(std::FILE*)> f(std::fopen(path.c_str(), "rb"), std::fclose);
   if (!f) throw std::runtime_error(path + ": " + std::strerror(errno));
   auto bad = [&](const std::string& why) { return std::runtime_error(path + ": not a bench/sim recording: " + why); };
   char line[256] = "";
   if (!std::fgets(line, sizeof line, f.get()) || std::string(line) != std::string(k_recording_magic) + "\n")
     throw bad("it does not start with '" + std::string(k_recording_magic) + "'");
+  if (!std::fgets(line, sizeof line, f.get())) throw bad("no header line");
+  // "task T objects N placed P dt D links L frames F\n", every number checked with strtol/strtod.
   Recording rec;
-  char task[32] = "";
-  int n = 0, links = 0;
-  long frames = 0;
-  if (!std::fgets(line, sizeof line, f.get()) ||
-      std::sscanf(line, "task %31s objects %d placed %d dt %lf links %d frames %ld", task, &n, &rec.placed, &rec.dt,
-                  &links, &frames) != 6)
-    throw bad("no header line");
-  if (n < 1 || n > k_max_objects || rec.placed < 1 || rec.placed > n || !(rec.dt > 0 && rec.dt <= 0.01) ||
-      links < 1 || links > 16 || frames < 2 || frames > 10'000'000)
-    throw bad("counts out of range");
-  rec.task = task;
-  std::vector<double> in(static_cast<size_t>(6 * n + 2 * links) + static_cast<size_t>(frames) * (1 + 7 * links));
+  long n = 0, links = 0, frames = 0, placed = 0;
+  {
+    std::string h(line);
+    auto word = [&](size_t& at) {
+      size_t b = h.find_first_not_of(' ', at), e = h.find_first_of(" \n", b == std::string::npos ? at : b);
+      if (b == std::string::npos || e == std::string::npos) throw bad("a short header line");
+      at = e;
+      return h.substr(b, e - b);
+    };
+    auto integer = [&](const std::string& w, long lo, long hi) {
+      char* end = nullptr;
+      errno = 0;
+      long v = std::strtol(w.c_str(), &end, 10);
+      if (errno != 0 || end == w.c_str() || *end != '\0' || v < lo || v > hi) throw bad("'" + w + "' is out of range");
+      return v;
+    };
+    size_t at = 0;
+    auto expect = [&](const char* key) {
+      if (word(at) != key) throw bad(std::string("the header has no '") + key + "'");
+    };
+    expect("task");
+    rec.task = word(at);
+    expect("objects");
+    n = integer(word(at), 1, k_max_objects);
+    expect("placed");
+    placed = integer(word(at), 1, 10);
+    expect("dt");
+    {
+      const std::string w = word(at);
+      char* end = nullptr;
+      rec.dt = std::strtod(w.c_str(), &end);
+      if (end == w.c_str() || *end != '\0' || !(rec.dt >= 1e-4 && rec.dt <= 0.01)) throw bad("dt '" + w + "' is out of range");
+    }
+    expect("links");
+    links = integer(word(at), 1, 16);
+    expect("frames");
+    frames = integer(word(at), 2, 2'000'000);
+    if (h.substr(at) != "\n") throw bad("the header line goes on after 'frames'");
+  }
+  const Task task = rec.task == "pick" ? Task::pick : rec.task == "tower" ? Task::tower : Task::stack10;
+  if (rec.task != task_name(task)) throw bad("task '" + rec.task + "' is not pick, tower or stack10");
+  if (placed != task_placements(task) || n < placed) throw bad("'placed' does not fit the task");
+  rec.placed = static_cast<int>(placed);
+  const size_t count = static_cast<size_t>(6 * n + 2 * links) + static_cast<size_t>(frames) * (1 + 7 * static_cast<size_t>(links));
+  {
+    const long here = std::ftell(f.get());
+    if (here < 0 || std::fseek(f.get(), 0, SEEK_END) != 0) throw bad("it cannot be read");
+    const long end = std::ftell(f.get());
+    if (end < 0 || std::fseek(f.get(), here, SEEK_SET) != 0) throw bad("it cannot be read");
+    if (static_cast<unsigned long>(end - here) != count * sizeof(double))
+      throw bad("it holds " + std::to_string(end - here) + " bytes after its header, not the " +
+                std::to_string(count * sizeof(double)) + " its header says");
+  }
+  std::vector<double> in(count);
   if (std::fread(in.data(), sizeof(double), in.size(), f.get()) != in.size()) throw bad("it is shorter than its header says");
-  if (std::fgetc(f.get()) != EOF) throw bad("it is longer than its header says");
   for (double x : in)
     if (!std::isfinite(x)) throw bad("a number is not finite");
   size_t at = 0;
   auto vec = [&]() {
     Vec3 v{in[at], in[at + 1], in[at + 2]};
     at += 3;
+    if (norm(v) > 10) throw bad("a position is more than 10 m from the origin");
     return v;
   };
-  for (int i = 0; i < n; ++i) rec.initial.push_back(vec());
-  for (int i = 0; i < n; ++i) rec.final.push_back(vec());
-  for (int k = 0; k < links; ++k) {
+  for (long i = 0; i < n; ++i) rec.initial.push_back(vec());
+  for (long i = 0; i < n; ++i) rec.final.push_back(vec());
+  for (long k = 0; k < links; ++k) {
     rec.radius.push_back(in[at++]);
     rec.half_length.push_back(in[at++]);
-    if (!(rec.radius.back() > 0 && rec.half_length.back() > 0)) throw bad("a link has no size");
+    if (!(rec.radius.back() > 0 && rec.half_length.back() > 0 && rec.radius.back() <= 1 && rec.half_length.back() <= 1))
+      throw bad("a link's radius or half length is not in (0, 1] m");
   }
   rec.frames.resize(static_cast<size_t>(frames));
   for (auto& fr : rec.frames) {
     const double h = in[at++];
-    if (h != std::floor(h) || h < -1 || h >= n) throw bad("a held index is out of range");
+    if (h != std::floor(h) || h < -1 || h >= static_cast<double>(n)) throw bad("a held index is out of range");
     fr.held = static_cast<int>(h);
-    for (int k = 0; k < links; ++k) {
+    for (long k = 0; k < links; ++k) {
       LinkPose l;
       l.p = vec();
       l.q = {in[at], in[at + 1], in[at + 2], in[at + 3]};
       at += 4;
+      if (std::abs(l.q.w * l.q.w + l.q.x * l.q.x + l.q.y * l.q.y + l.q.z * l.q.z - 1) > 1e-6)
+        throw bad("a link's rotation is not a unit quaternion");
       fr.links.push_back(l);
     }
   }
@@ -156,6 +210,7 @@ struct ReplayResult {
   double final_dev_mm = 0;  // largest distance of a cube's final centre from skl's
   int worst = -1;           // the cube that is that far
   double placing_ms = -1;   // wall ms of the pick-and-places alone (tower, stack10: before the stand)
+  double held_s = 0;        // s a cube was welded to the cup (the peers integrate it; skl does not)
 };
 
 // Runs the whole recording. Returns "" or why the engine could not follow it.
@@ -170,7 +225,9 @@ inline std::string replay(ReplayWorld& w, const Recording& rec, ReplayResult& r)
   std::vector<Vec3> before;
   // SKL_REPLAY_TRACE=i logs cube i every 0.25 s to stderr.
   const char* trace_env = std::getenv("SKL_REPLAY_TRACE");
-  const int trace = trace_env ? std::atoi(trace_env) : -1;
+  int trace = -1;
+  if (trace_env && !parse_int(trace_env, 0, rec.objects() - 1, trace))
+    return "SKL_REPLAY_TRACE must be a cube index, 0.." + std::to_string(rec.objects() - 1);
   long k = 0;
   for (k = per_step; k < frames; k += per_step) {
     if (before.empty() && k - per_step >= hold_from) {
@@ -184,7 +241,8 @@ inline std::string replay(ReplayWorld& w, const Recording& rec, ReplayResult& r)
       held = want;
     }
     w.step_to(rec.frames[static_cast<size_t>(k)].links);
-    if (trace >= 0 && k % std::lround(0.25 / rec.dt) == 0) {
+    if (held >= 0) r.held_s += w.step();
+    if (trace >= 0 && k % std::lround((std::getenv("SKL_REPLAY_TRACE_DT") ? std::atof(std::getenv("SKL_REPLAY_TRACE_DT")) : 0.25) / rec.dt) == 0) {
       const Vec3 p = w.object_position(trace);
       std::fprintf(stderr, "  t %7.3f s  held %2d  cube %d at (%.4f, %.4f, %.4f)\n", static_cast<double>(k) * rec.dt,
                    held, trace, p.x, p.y, p.z);
@@ -219,12 +277,15 @@ struct ArmLine {
   std::string extra;  // more ", \"key\": value" pairs, or ""
 };
 inline void print_arm_line(const ArmLine& l) {
+  char per[32] = "null";  // no body integrated (an empty run): no cost per body-second
+  if (l.body_s > 0) std::snprintf(per, sizeof per, "%.2f", 1000.0 * l.wall_ms / l.body_s);
+  const std::string per_body = per;
   std::printf("{\"engine\": \"%s\", \"task\": \"%s\", \"objects\": %d, \"repeat\": %d, \"treatment\": \"%s\", "
               "\"wall_ms\": %.3f, \"ms_per_pick\": %.3f, \"sim_s\": %.4f, \"body_s\": %.3f, "
-              "\"us_per_body_s\": %.2f, \"place_err_mm\": %.4f, \"drift_mm\": %.4f, \"final_dev_mm\": %.4f, "
+              "\"us_per_body_s\": %s, \"place_err_mm\": %.4f, \"drift_mm\": %.4f, \"final_dev_mm\": %.4f, "
               "\"placing_ms\": %.3f, \"build_ms\": %.3f, \"ok\": %s%s}\n",
               l.engine, l.task.c_str(), l.objects, l.repeat, l.awake ? "awake" : "same", l.wall_ms,
-              l.wall_ms / l.placed, l.r.sim_s, l.body_s, l.body_s > 0 ? 1000.0 * l.wall_ms / l.body_s : 0.0,
+              l.wall_ms / l.placed, l.r.sim_s, l.body_s, per_body.c_str(),
               l.r.place_err_mm, l.r.drift_mm, l.r.final_dev_mm, l.r.placing_ms < 0 ? l.wall_ms : l.r.placing_ms, l.build_ms, l.ok ? "true" : "false", l.extra.c_str());
   std::fflush(stdout);
 }
@@ -274,7 +335,9 @@ int replay_main(int argc, char** argv, const char* engine, MakeWorld make_world)
       line.engine = engine, line.task = rec.task, line.objects = rec.objects(), line.repeat = rep;
       line.placed = rec.placed, line.awake = awake, line.r = r;
       line.wall_ms = ms(Clock::now() - t_run), line.build_ms = ms(t_run - t_build);
-      line.body_s = world->body_seconds();
+      // The held cube is not counted: skl holds it kinematically (not integrated), the peers
+      // integrate it welded; body_s is what both integrate, the cubes not in the cup.
+      line.body_s = std::max(0.0, world->body_seconds() - r.held_s);
       if (error.empty() && r.final_dev_mm > k_max_final_dev_mm)
         error = "cube " + std::to_string(r.worst) + " ended " + std::to_string(r.final_dev_mm) +
                 " mm from where skl left it (more than 5 mm)";

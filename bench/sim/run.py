@@ -39,6 +39,14 @@ TARGETS_BY_ENGINE = {"skl": "skl_bench", "skl_tool": "skl_tool_bench", "mujoco":
 ARM_CASES = [("pick", 5), ("pick", 10), ("pick", 30), ("tower", 5), ("stack10", 10)]
 TOOL_CASES = [("pick", 5), ("pick", 10), ("pick", 30), ("tower", 5)]
 TREATMENTS = ["same", "awake"]
+PLACEMENTS = {"pick": 1, "tower": 3, "stack10": 10}
+RUN_TIMEOUT_S = 900  # one bench process; a hung engine is a failed run, not a hung benchmark
+# Failures measured and explained in docs/PERFORMANCE.md ("Outcomes"): reported as expected, and
+# not the exit status; one that passes is reported too.
+EXPECTED_FAILURES = {
+    ("arm", "mujoco", "stack10", 10, "awake"):
+        "MuJoCo's welded cube 3 pops 8 mm sideways at its release on skl's awake stack10 recording",
+}
 # Issue 14's targets for skl (arm workload, "same" treatment: each engine's sleeping).
 MAX_VS_MUJOCO = 1.0
 MAX_SCALING = 1.5
@@ -77,6 +85,13 @@ def build(args):
         r = subprocess.run(cmd, stdout=sys.stderr)
         if r.returncode != 0:
             sys.exit("error: the build failed (%d)" % r.returncode)
+    for e in list(engines):
+        if not os.access(binary(args, e), os.X_OK):
+            print("note: %s is defined but not built (%s); %s is left out" % (TARGETS_BY_ENGINE[e], binary(args, e), e),
+                  file=sys.stderr)
+            engines.remove(e)
+    if "skl" not in engines:
+        sys.exit("error: skl_bench is not built: nothing to compare")
     return engines
 
 
@@ -86,7 +101,10 @@ def binary(args, engine):
 
 def run_cmd(cmd, key):
     """Runs one bench program; returns its one JSON row with key's fields, ok False on failure."""
-    r = subprocess.run(cmd, capture_output=True, text=True)
+    try:
+        r = subprocess.run(cmd, capture_output=True, text=True, timeout=RUN_TIMEOUT_S)
+    except (OSError, subprocess.TimeoutExpired) as e:
+        return dict(key, ok=False, error="%s: %s" % (os.path.basename(cmd[0]), e))
     rows = []
     for line in r.stdout.splitlines():
         if line.strip().startswith("{"):
@@ -131,7 +149,7 @@ def tool_runs(args, engines, cases, repeat):
                    "engine": engine}
             row = run_cmd([binary(args, engine), "--task", task, "--objects", str(n), "--repeats", "1"], key)
             if row["ok"]:
-                row["ms_per_pick"] = row["wall_ms"] / (1 if task == "pick" else 3)
+                row["ms_per_pick"] = row["wall_ms"] / PLACEMENTS[task]
             out.append(row)
     return out
 
@@ -195,11 +213,18 @@ def compare(summary, arm_cases, tool_cases):
     def verdict(value, limit):
         return None if value is None else value <= limit
 
+    def all_ok(task, n):
+        """Every skl run of the case succeeded (a failed run must not drop out of a target)."""
+        s = [x for x in summary if (x["workload"], x["task"], x["objects"], x["treatment"], x["engine"]) ==
+             ("arm", task, n, "same", "skl")]
+        return bool(s) and s[0]["ok"] == s[0]["runs"]
+
     scaling = ratio(lookup(summary, "arm", "pick", 30, "same", "skl"), lookup(summary, "arm", "pick", 5, "same", "skl"))
-    stack = lookup(summary, "arm", "stack10", 10, "same", "skl", "placing_ms")
+    stack = lookup(summary, "arm", "stack10", 10, "same", "skl", "placing_ms") if all_ok("stack10", 10) else None
+    # The stands are awake in skl in both treatments (World::simulate_for); the "same" runs are judged.
     drifts = [s["drift_max_mm"] for s in summary if s["workload"] == "arm" and s["task"] in ("tower", "stack10")
-              and s["engine"] == "skl" and s["drift_max_mm"] is not None]
-    drift = max(drifts) if drifts else None
+              and s["treatment"] == "same" and s["engine"] == "skl" and s["drift_max_mm"] is not None]
+    drift = max(drifts) if drifts and all_ok("tower", 5) and all_ok("stack10", 10) else None
     targets = {
         "pick_n5_vs_mujoco": {"value": pick(5), "limit": MAX_VS_MUJOCO, "met": verdict(pick(5), MAX_VS_MUJOCO)},
         "pick_n30_vs_mujoco": {"value": pick(30), "limit": MAX_VS_MUJOCO, "met": verdict(pick(30), MAX_VS_MUJOCO)},
@@ -272,7 +297,8 @@ def main():
                     help="a configured build directory (default: $SKL_BUILD_DIR or ./build in the repository)")
     ap.add_argument("--repeats", type=int, default=5, help="runs per engine and case (default 5)")
     ap.add_argument("--workloads", default="arm,tool", help="arm and/or tool (default both)")
-    ap.add_argument("--smoke", action="store_true", help="1 repeat, arm pick N=5 only: a quick check that it works")
+    ap.add_argument("--smoke", action="store_true",
+                    help="1 repeat, arm pick N=5 only (whatever --workloads says): a quick check that it works")
     ap.add_argument("--json", action="store_true", help="print the raw and summarised results as JSON")
     ap.add_argument("--jobs", type=int, help="parallel build jobs (default: the build tool's)")
     ap.add_argument("--no-build", action="store_true", help="run what is built, do not build")
@@ -311,11 +337,20 @@ def main():
         print()
     else:
         print_report(summary, ratios, targets, arm_cases, tool_cases, engines, info)
+    def case(r):
+        return (r["workload"], r["engine"], r["task"], r["objects"], r["treatment"])
+
     failed = [r for r in runs if not r["ok"]]
     for r in failed:
-        print("failed: %s %s %s N=%d %s repeat %d: %s" % (r["workload"], r["engine"], r["task"], r["objects"],
-                                                          r["treatment"], r["repeat"], r["error"]), file=sys.stderr)
-    return 1 if failed else 0
+        expected = EXPECTED_FAILURES.get(case(r))
+        print("%s: %s %s %s N=%d %s repeat %d: %s" % ("expected failure" if expected else "failed", r["workload"],
+                                                      r["engine"], r["task"], r["objects"], r["treatment"],
+                                                      r["repeat"], r["error"]), file=sys.stderr)
+    for r in runs:
+        if r["ok"] and case(r) in EXPECTED_FAILURES:
+            print("note: expected to fail but passed: %s %s %s N=%d %s repeat %d (update EXPECTED_FAILURES and "
+                  "docs/PERFORMANCE.md)" % (case(r) + (r["repeat"],)), file=sys.stderr)
+    return 1 if any(case(r) not in EXPECTED_FAILURES for r in failed) else 0
 
 
 if __name__ == "__main__":
