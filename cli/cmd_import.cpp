@@ -57,6 +57,10 @@ int run_import_cap(const ImportOptions& o) {
     for (const auto& p : rep->primitives) t += " " + p;
     t += "\n";
   }
+  if (!rep->recovered.empty()) {
+    t += "recovered from the memory folder's git history (deleted from the memory, deleted again last):\n";
+    for (const auto& r : rep->recovered) t += "  " + r + "\n";
+  }
   if (!rep->defects.empty()) {
     std::map<std::string, std::vector<const engine::CapDefect*>> by_kind;
     for (const auto& d : rep->defects) by_kind[d.kind].push_back(&d);

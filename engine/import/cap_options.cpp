@@ -9,6 +9,8 @@
 #include <set>
 #include <sstream>
 
+#include <git2.h>
+
 #include "engine/git.h"
 #include "engine/repo_impl.h"
 #include "engine/skills.h"
@@ -49,7 +51,57 @@ struct CapSkill {
   std::string name, code;  // code.py
   std::vector<std::string> examples;
   bool core = false;
+  std::string recovered;  // deleted from the memory, recovered from git: where ("" for a memory skill)
 };
+
+// The skills `names` that the memory no longer defines, from the git history of the repository
+// MEMORY_DIR lies in: for each, the newest commit (first parent and merges alike, newest first)
+// whose tree holds skill_library/skills/<name>/code.py, and the newer commit that no longer did.
+// Nothing when the folder is not in a git work tree. Reads at most 100,000 commits.
+struct RecoveredSkill {
+  std::string code, found_in, deleted_in;
+};
+std::map<std::string, RecoveredSkill> recover_deleted(const fs::path& mem, std::set<std::string> names) {
+  std::map<std::string, RecoveredSkill> out;
+  if (names.empty()) return out;
+  git::ensure_initialised();
+  git_repository* raw = nullptr;
+  std::error_code ec;
+  const fs::path abs = fs::weakly_canonical(fs::absolute(mem, ec), ec);
+  if (git_repository_open_ext(&raw, abs.c_str(), 0, nullptr) != 0) return out;
+  git::Repository repo(raw);
+  const char* wd = git_repository_workdir(raw);
+  if (!wd) return out;
+  fs::path rel = abs.lexically_relative(fs::weakly_canonical(fs::path(wd), ec));
+  if (rel.empty() || *rel.begin() == "..") return out;
+  std::string prefix = rel == "." ? "" : rel.generic_string() + "/";
+  git_revwalk* w = nullptr;
+  if (git_revwalk_new(&w, raw) != 0) return out;
+  git::Revwalk walk(w);
+  git_revwalk_sorting(w, GIT_SORT_TOPOLOGICAL | GIT_SORT_TIME);
+  if (git_revwalk_push_head(w) != 0) return out;
+  std::map<std::string, std::string> absent_in;  // the newest commit seen without the file
+  git_oid oid;
+  try {
+    for (int n = 0; !names.empty() && n < 100000 && git_revwalk_next(&oid, w) == 0; ++n) {
+      git::Commit c = git::lookup_commit(raw, oid);
+      git::Tree t = git::commit_tree(c.get());
+      for (auto it = names.begin(); it != names.end();) {
+        const std::string path = prefix + "skill_library/skills/" + *it + "/code.py";
+        if (auto text = git::read_blob_at(raw, t.get(), path)) {
+          out[*it] = {*text, git::hex(oid), absent_in.count(*it) ? absent_in[*it] : ""};
+          it = names.erase(it);
+        } else {
+          absent_in[*it] = git::hex(oid);
+          ++it;
+        }
+      }
+    }
+  } catch (std::exception&) {
+    // A damaged history: what was found so far is kept.
+  }
+  return out;
+}
 
 struct CapExample {
   std::string uuid, task, code;
@@ -138,7 +190,7 @@ Json to_json(const CapImportReport& r) {
                       {"conversions", s.conversions}});
   for (const auto& d : r.defects) defects.push_back({{"kind", d.kind}, {"where", d.where}, {"detail", d.detail}});
   return {{"repository", r.repo_dir}, {"branch", r.branch}, {"commits", r.commits}, {"skills", skills},
-          {"primitives", r.primitives}, {"examples", r.examples}, {"tasks", r.tasks}, {"known_bad", r.known_bad},
+          {"primitives", r.primitives}, {"recovered", r.recovered}, {"examples", r.examples}, {"tasks", r.tasks}, {"known_bad", r.known_bad},
           {"defects", defects}};
 }
 
@@ -249,6 +301,37 @@ Result<CapImportReport> import_cap_options(const CapImportOptions& opts, runtime
   }
   rep.examples = static_cast<int>(examples.size());
 
+  // ---- skills the examples call that the memory no longer defines: from git, if it has history --
+  std::map<std::string, std::vector<std::string>> free_calls_cache;
+  auto free_calls = [&](const std::string& code) -> const std::vector<std::string>& {
+    auto it = free_calls_cache.find(code);
+    if (it != free_calls_cache.end()) return it->second;
+    std::vector<std::string> out;
+    if (auto j = rt.parse("free_calls", code); j && j->contains("calls"))
+      for (const Json& x : (*j)["calls"])
+        if (x.is_string()) out.push_back(x.get<std::string>());
+    return free_calls_cache.emplace(code, std::move(out)).first->second;
+  };
+  {
+    std::set<std::string> wanted;
+    for (const auto& [id, e] : examples) {
+      std::vector<const std::string*> codes{&e.code};
+      if (e.skill_code) codes.push_back(&*e.skill_code);
+      for (const std::string* c : codes)
+        for (const auto& name : free_calls(*c))
+          if (!skills.count(name) && !k_namespace.count(name) && format::check_skill_name(name)) wanted.insert(name);
+    }
+    for (auto& [name, found] : recover_deleted(mem, wanted)) {
+      CapSkill s;
+      s.name = name;
+      s.code = found.code;
+      s.recovered = "git commit " + found.found_in.substr(0, 10) +
+                    (found.deleted_in.empty() ? "" : ", deleted in " + found.deleted_in.substr(0, 10));
+      rep.recovered.push_back(name + ": from " + s.recovered);
+      skills[name] = std::move(s);
+    }
+  }
+
   // ---- skills: core primitives, conversion, dependency order ------------------------------------
   struct Converted {
     std::string source, error;
@@ -317,16 +400,6 @@ Result<CapImportReport> import_cap_options(const CapImportOptions& opts, runtime
       }
       owner.emplace(e, n);
     }
-  std::map<std::string, std::vector<std::string>> free_calls_cache;
-  auto free_calls = [&](const std::string& code) -> const std::vector<std::string>& {
-    auto it = free_calls_cache.find(code);
-    if (it != free_calls_cache.end()) return it->second;
-    std::vector<std::string> out;
-    if (auto j = rt.parse("free_calls", code); j && j->contains("calls"))
-      for (const Json& x : (*j)["calls"])
-        if (x.is_string()) out.push_back(x.get<std::string>());
-    return free_calls_cache.emplace(code, std::move(out)).first->second;
-  };
   for (const auto& [id, e] : examples) {
     if (owner.count(id)) continue;
     for (const auto& c : free_calls(e.code))
@@ -479,11 +552,26 @@ Result<CapImportReport> import_cap_options(const CapImportOptions& opts, runtime
         ++sr.tasks;
         ++rep.tasks;
       }
-      // End with the skill's code.py.
-      SKL_TRY_STATUS(commit(name, &current.source, nullptr, "import " + name + ": code.py",
-                            current.conversions.empty() ? "the skill's current code.py"
-                                                        : "the skill's current code.py, converted:\n" + join(current.conversions, "\n")));
+      // End with the skill's code.py (a recovered skill: its last version in the folder's history).
+      const std::string what = s.recovered.empty() ? "the skill's current code.py"
+                                                   : "recovered from the memory's " + s.recovered;
+      SKL_TRY_STATUS(commit(name, &current.source, nullptr, "import " + name + (s.recovered.empty() ? ": code.py" : ": recovered"),
+                            current.conversions.empty() ? what : what + ", converted:\n" + join(current.conversions, "\n")));
       sr.id = meta_of(name).id;
+    }
+    // Skills recovered from git were deleted from the memory: so are they here, last, so that an
+    // example calling one passes before this commit and bisect names it.
+    for (const auto& name : order) {
+      if (skills[name].recovered.empty() || !meta_written.count(name)) continue;
+      format::CommitMessage msg;
+      msg.subject = "import " + name + ": deleted from the memory";
+      msg.body = "the memory no longer defines " + name + " (" + skills[name].recovered + ")";
+      msg.add(format::k_trailer_event, "import");
+      msg.add(format::k_trailer_skill, name);
+      msg.add(format::k_trailer_skill_id, meta_of(name).id);
+      SKL_TRY(git_oid id, w.commit({{format::skill_source_path(name), std::nullopt}, {format::skill_meta_path(name), std::nullopt}}, msg));
+      (void)id;
+      ++rep.commits;
     }
     return ok();
   });

@@ -45,6 +45,10 @@ struct CapImportReport {
   int commits = 0;
   std::vector<CapSkillReport> skills;     // in the order they were imported
   std::vector<std::string> primitives;    // core-primitive skills mapped to skl's primitives
+  // Skills the examples call that the memory no longer defines, recovered from the git history of
+  // the repository the memory folder lies in: "name: from git commit X, deleted in Y". They are
+  // imported before their callers and deleted in the last commits.
+  std::vector<std::string> recovered;
   int examples = 0, tasks = 0, known_bad = 0;
   std::vector<CapDefect> defects;
 };

@@ -80,3 +80,22 @@ contains "$OUT" "event: import"
 # The whole import is one operation.
 expect_ok skl undo
 equals "$(git rev-list --count HEAD)" "1" "undo leaves the first commit only"
+
+# A memory in a git work tree: old_sweep, deleted from the memory, is recovered from its history,
+# imported before its caller and deleted again last; the example calling it is no longer KNOWN-BAD,
+# passes where the skill exists, and bisect names the deletion.
+cd "$SANDBOX"
+/usr/bin/python3 "$SKL_SOURCE_DIR/tests/support/make_cap_memory.py" "$SANDBOX/gitmem" --git || fail "the generator failed"
+expect_ok skl import cap-options gitmem lib2 --json
+contains "$(jq_ 'print(d["recovered"])')" "old_sweep: from git commit $(git -C gitmem rev-parse HEAD~1 | cut -c1-10), deleted in $(git -C gitmem rev-parse HEAD | cut -c1-10)"
+equals "$(jq_ 'print(d["known_bad"])')" "3" "the call of old_sweep is no longer a defect"
+cd lib2
+expect_ok skl log --oneline
+contains "$OUT" "import old_sweep: recovered"
+equals "$(git log -1 --format=%s)" "import old_sweep: deleted from the memory" "the deletion is the last commit"
+[ ! -e skills/old_sweep.py ] || fail "old_sweep is still in the tree"
+expect_rc 1 skl test --json
+SWEEP=$(jq_ 'print([t["task"] for t in d["tasks"] if t["instruction"] == "sweep the blocks aside"][0])')
+equals "$(jq_ 'print([t["result"] for t in d["tasks"] if t["task"] == "'"$SWEEP"'"][0])')" "ERROR" "old_sweep is gone at HEAD"
+expect_ok skl bisect "$SWEEP"
+contains "$OUT" "$(git rev-parse HEAD) is the first commit where task $SWEEP fails"

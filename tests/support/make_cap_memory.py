@@ -21,9 +21,12 @@ and examples with each data defect: colours None, a zone size as a 6-tuple, a ca
 memory no longer defines (old_sweep), a stale initial scene, a final scene missing an object the
 code popped from the live list, and no final scene.
 
-  make_cap_memory.py DIR [--malicious [--marker FILE]]   (--malicious adds pickles that run code
-      when loaded with plain pickle.load and write FILE, a memory bomb, a truncated pickle and a
-      file that is no pickle: skl must refuse each and write nothing)
+  make_cap_memory.py DIR [--git] [--malicious [--marker FILE]]
+
+--git makes DIR a git repository whose history holds old_sweep, deleted in its last commit.
+--malicious adds pickles that run code when loaded with plain pickle.load (and would write FILE),
+a memory bomb, a truncated pickle and a file that is no pickle: skl must refuse each and write
+nothing.
 """
 
 import argparse
@@ -210,7 +213,14 @@ INSPECT_CODE = '''def inspect_scene():
     move_end_effector_to(Pose(up, Rotation.identity()))
     first = [o for o in objs if o.objectType == "block"][0]
     pick(first)
+    say("holding: %s" % check_grasp())
     release_end_effector()
+    activate_end_effector()
+    release_end_effector()
+'''
+OLD_SWEEP = '''def old_sweep(objs):
+    """Say how many objects there are (deleted from the memory later)."""
+    say("%d objects" % len(objs))
 '''
 CORE_PUT = '''def put_first_on_second(pick_pose, place_pose):
     """Core primitive: pick at pick_pose, place at place_pose."""
@@ -280,6 +290,8 @@ def main():
     ap.add_argument("--malicious", action="store_true",
                     help="add pickles that run code under pickle.load (and a truncated one, a memory bomb, ...)")
     ap.add_argument("--marker", default="/tmp/skl-cap-pwned", help="the file the malicious pickles would write")
+    ap.add_argument("--git", action="store_true",
+                    help="make DIR a git repository whose history still holds old_sweep (deleted in its last commit)")
     args = ap.parse_args()
     root = args.dir
     os.makedirs(os.path.join(root, "vector_db"), exist_ok=True)
@@ -343,7 +355,7 @@ def main():
     n1, n2 = block(5, 0.40, 0.10), block(6, 0.50, -0.10)
     example("nofinal1", "stack the second block on the first",
             "objs = get_objects()\nstack_blocks(objs[1], objs[0])\n", [n1, n2], None, STACK_V2)
-    d1, d2 = block(5, 0.40, 0.10), cylinder(6, 0.60, -0.20)
+    d1, d2 = block(5, 0.40, 0.10), block(6, 0.60, -0.20)
     example("deleted1", "sweep the blocks aside",
             "objs = get_objects()\nold_sweep(objs)\nstack_blocks(objs[0], objs[1])\n",
             [d1, d2], [moved(d1, 0.60, -0.20, level=1), d2], STACK_V2)
@@ -364,6 +376,21 @@ def main():
     write_skill(root, "inspect_scene", INSPECT_CODE, [ids["inspect1"]])
     write_skill(root, "put_first_on_second", CORE_PUT, [], core=True)
 
+    if args.git:
+        import subprocess
+        def git(*a):
+            subprocess.run(["git", "-C", root, "-c", "user.name=cap", "-c", "user.email=cap@example.com"] + list(a),
+                           check=True, stdout=subprocess.DEVNULL)
+        old = os.path.join(root, "skill_library", "skills", "old_sweep")
+        os.makedirs(old, exist_ok=True)
+        with open(os.path.join(old, "code.py"), "w") as f:
+            f.write(OLD_SWEEP)
+        dump(os.path.join(old, "skill.pkl"), Skill("old_sweep", OLD_SWEEP, [], False), False)
+        git("init", "-q", "-b", "main")
+        git("add", "-A")
+        git("commit", "-q", "-m", "memory with old_sweep")
+        git("rm", "-q", "-r", "skill_library/skills/old_sweep")
+        git("commit", "-q", "-m", "delete old_sweep")
     if args.malicious:
         Evil.marker = args.marker
         for name, data in hostile_pickles().items():
