@@ -6,6 +6,7 @@
 #include "cli/commands.h"
 #include "cli/common.h"
 #include "engine/import/cap_options.h"
+#include "engine/testing.h"
 #include "runtime/runtime.h"
 
 namespace skl::cli {
@@ -13,8 +14,85 @@ namespace {
 
 struct ImportOptions {
   std::string memory, dir;
-  bool json = false;
+  bool json = false, test = false;
 };
+
+// --test: every imported task run with the skill versions it was recorded with (at the commit
+// that added it: does it reproduce its recorded scene?) and with the library's current versions
+// (does it still pass?), each classified by cause.
+struct TaskVerdict {
+  const engine::CapImportReport::Task* task;
+  std::string recorded, current;  // PASS, FAIL, ERROR, SKIP, FLAKY
+  std::string cause, detail;
+  double worst_mm = 0;
+};
+
+std::string first_line(const std::string& s) { return s.substr(0, s.find('\n')); }
+
+double worst_error_mm(const engine::TaskResult& r) {
+  double w = 0;
+  for (const auto& t : r.trial_results)
+    for (const auto& o : t.verdict.objects) w = std::max(w, o.xy_error_mm);
+  return w;
+}
+
+std::string error_where(const engine::TaskResult& r) {
+  for (const auto& t : r.trial_results)
+    if (t.error && t.error->is_object()) {
+      std::string file = t.error->value("file", std::string()), type = t.error->value("type", std::string());
+      int line = t.error->value("line", 0);
+      return type + (file.empty() ? "" : " in " + file + (line > 0 ? " line " + std::to_string(line) : ""));
+    }
+  return "";
+}
+
+Result<std::vector<TaskVerdict>> test_import(const engine::CapImportReport& rep) {
+  SKL_TRY(engine::Repo repo, engine::Repo::open(rep.repo_dir, op_context()));
+  auto progress = [](int done, int total, int cached, const std::string&) {
+    (void)cached;
+    if (done == total || done % 10 == 0) note("  " + std::to_string(done) + "/" + std::to_string(total));
+  };
+  note("running every task with the library's current skills…");
+  engine::TestOptions now;
+  now.progress = progress;
+  SKL_TRY(engine::TestRun current, engine::run_tests(repo, now));
+  std::map<std::string, const engine::TaskResult*> by_id;
+  for (const auto& r : current.results) by_id[r.task_id] = &r;
+  note("running every task with the skill versions it was recorded with…");
+  std::vector<TaskVerdict> out;
+  int n = 0;
+  for (const auto& t : rep.task_list) {
+    if (++n % 10 == 0 || n == static_cast<int>(rep.task_list.size()))
+      note("  " + std::to_string(n) + "/" + std::to_string(rep.task_list.size()));
+    engine::TestOptions o;
+    o.rev = t.commit;
+    o.task = t.id;
+    SKL_TRY(engine::TestRun then, engine::run_tests(repo, o));
+    TaskVerdict v{&t, "", "", "", "", 0};
+    const engine::TaskResult* rec = then.results.empty() ? nullptr : &then.results[0];
+    const engine::TaskResult* cur = by_id.count(t.id) ? by_id[t.id] : nullptr;
+    v.recorded = rec ? std::string(engine::to_string(rec->outcome)) : "SKIP";
+    v.current = cur ? std::string(engine::to_string(cur->outcome)) : "SKIP";
+    if (!t.known_bad.empty()) {
+      v.cause = "known-bad data";
+      v.detail = t.known_bad;
+    } else if (rec && rec->outcome == engine::Outcome::pass && cur && cur->outcome == engine::Outcome::pass) {
+      v.cause = "reproduces";
+    } else if (rec && rec->outcome == engine::Outcome::pass) {
+      v.cause = cur && cur->outcome == engine::Outcome::error ? "code drift since it was recorded" : "changed since it was recorded";
+      v.detail = cur ? first_line(cur->reason) : "";
+      if (cur) v.worst_mm = worst_error_mm(*cur);
+    } else if (rec && rec->outcome == engine::Outcome::error) {
+      v.cause = "exception in the code it was recorded with";
+      v.detail = error_where(*rec) + ": " + first_line(rec->reason);
+    } else {
+      v.cause = "physics or placement";
+      if (rec) v.worst_mm = worst_error_mm(*rec), v.detail = first_line(rec->reason);
+    }
+    out.push_back(std::move(v));
+  }
+  return out;
+}
 
 int run_import_cap(const ImportOptions& o) {
   namespace fs = std::filesystem;
@@ -40,9 +118,26 @@ int run_import_cap(const ImportOptions& o) {
   if (!rt) return report(rt.error());
   auto rep = engine::import_cap_options(io, *rt, op_context());
   if (!rep) return report(rep.error());
+  std::vector<TaskVerdict> verdicts;
+  int not_reproduced = 0;
+  if (o.test) {
+    auto v = test_import(*rep);
+    if (!v) return report(v.error());
+    verdicts = std::move(*v);
+    for (const auto& x : verdicts) not_reproduced += x.cause != "reproduces" && x.cause != "known-bad data";
+  }
   if (o.json) {
-    out_json(engine::to_json(*rep));
-    return 0;
+    format::Json j = engine::to_json(*rep);
+    if (o.test) {
+      format::Json tests = format::Json::array();
+      for (const auto& v : verdicts)
+        tests.push_back({{"task", v.task->id}, {"example", v.task->example}, {"skill", v.task->skill},
+                         {"commit", v.task->commit}, {"recorded", v.recorded}, {"current", v.current},
+                         {"cause", v.cause}, {"detail", v.detail}, {"largest_error_mm", v.worst_mm}});
+      j["test"] = tests;
+    }
+    out_json(j);
+    return not_reproduced > 0 ? 1 : 0;
   }
   std::string t = "Imported " + std::to_string(rep->skills.size()) + " skills and " + std::to_string(rep->tasks) +
                   " tasks (" + std::to_string(rep->examples) + " examples) into " + rep->repo_dir + " in " +
@@ -71,9 +166,23 @@ int run_import_cap(const ImportOptions& o) {
       for (const auto* d : list) t += "    " + d->where + ": " + d->detail + "\n";
     }
   }
+  if (o.test) {
+    std::map<std::string, std::vector<const TaskVerdict*>> by_cause;
+    for (const auto& v : verdicts) by_cause[v.cause].push_back(&v);
+    t += "test: each task with the skills it was recorded with / with the current ones:\n";
+    for (const auto& [cause, list] : by_cause) {
+      t += "  " + cause + " (" + std::to_string(list.size()) + "):\n";
+      for (const auto* v : list) {
+        char err[48] = "";
+        if (v->worst_mm > 0) std::snprintf(err, sizeof err, ", largest object error %.1f mm", v->worst_mm);
+        t += "    " + v->recorded + "/" + v->current + "  " + v->task->skill + "  " + v->task->id + "  example " +
+             v->task->example.substr(0, 8) + err + (v->detail.empty() ? "" : "\n        " + v->detail) + "\n";
+      }
+    }
+  }
   t += "next: cd " + rep->repo_dir + " && skl log && skl test\n";
   out(t);
-  return 0;
+  return not_reproduced > 0 ? 1 : 0;
 }
 
 }  // namespace
@@ -87,6 +196,9 @@ void setup_import(CLI::App& app) {
   cap->add_option("MEMORY_DIR", o->memory, "The memory folder (holding skill_library/ and example_library/)")->required();
   cap->add_option("DIR", o->dir, "The repository to create (default: <memory folder's name>-skl)");
   cap->add_flag("--json", o->json, "Print the import report as JSON");
+  cap->add_flag("--test", o->test,
+                "Then run every task with the skill versions it was recorded with and with the current ones, "
+                "and classify each by cause");
 }
 
 }  // namespace skl::cli

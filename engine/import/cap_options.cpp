@@ -426,6 +426,7 @@ Result<CapImportReport> import_cap_options(const CapImportOptions& opts, runtime
       return m;
     };
     std::map<std::string, std::string> committed;  // name -> source at the tip
+    std::string last_commit;
     auto commit = [&](const std::string& name, const std::string* source, const format::Task* task,
                       const std::string& subject, const std::string& body) -> Status {
       std::vector<FileEdit> edits;
@@ -454,7 +455,7 @@ Result<CapImportReport> import_cap_options(const CapImportOptions& opts, runtime
       msg.add(format::k_trailer_skill_id, meta.id);
       if (task) msg.add(format::k_trailer_task, task->id);
       SKL_TRY(git_oid id, w.commit(edits, msg));
-      (void)id;
+      last_commit = git::hex(id);
       ++rep.commits;
       return ok();
     };
@@ -549,6 +550,7 @@ Result<CapImportReport> import_cap_options(const CapImportOptions& opts, runtime
         std::string body = "cap_options example " + eid + (e.skill_code ? "" : " (recorded without skill_code)");
         if (!t.known_bad.empty()) body += "\nKNOWN-BAD: " + t.known_bad;
         SKL_TRY_STATUS(commit(name, &version, &t, "import " + name + ": " + first_line(e.task), body));
+        rep.task_list.push_back({t.id, eid, name, last_commit, t.known_bad});
         ++sr.tasks;
         ++rep.tasks;
       }

@@ -51,6 +51,11 @@ struct CapImportReport {
   std::vector<std::string> recovered;
   int examples = 0, tasks = 0, known_bad = 0;
   std::vector<CapDefect> defects;
+  // Every imported task: the commit that added it (with the skill version it was recorded with).
+  struct Task {
+    std::string id, example, skill, commit, known_bad;
+  };
+  std::vector<Task> task_list;
 };
 
 format::Json to_json(const CapImportReport& r);

@@ -99,3 +99,13 @@ SWEEP=$(jq_ 'print([t["task"] for t in d["tasks"] if t["instruction"] == "sweep 
 equals "$(jq_ 'print([t["result"] for t in d["tasks"] if t["task"] == "'"$SWEEP"'"][0])')" "ERROR" "old_sweep is gone at HEAD"
 expect_ok skl bisect "$SWEEP"
 contains "$OUT" "$(git rev-parse HEAD) is the first commit where task $SWEEP fails"
+
+# --test: each task with the versions it was recorded with and with the current ones, by cause;
+# exit 1 because one example no longer reproduces.
+cd "$SANDBOX"
+expect_rc 1 skl import cap-options "$MEM" lib3 --test --json
+equals "$(jq_ 'import collections; print(sorted(collections.Counter(t["cause"] for t in d["test"]).items()))')" \
+  "[('code drift since it was recorded', 1), ('known-bad data', 4), ('reproduces', 8)]" "causes"
+equals "$(jq_ 'print([(t["skill"], t["recorded"], t["current"]) for t in d["test"] if t["cause"].startswith("code drift")])')" \
+  "[('make_line', 'PASS', 'ERROR')]" "the drifted example"
+[ ! -e "$MARKER" ] || fail "a hostile pickle ran code: $MARKER exists"

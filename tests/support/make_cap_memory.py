@@ -228,6 +228,96 @@ CORE_PUT = '''def put_first_on_second(pick_pose, place_pose):
 '''
 
 
+# ---- a memory of real size (--scale): bench/import ---------------------------------------------
+
+SCALE_FAMILIES = {
+    # family: code template with {name} and {doc}
+    "stack": '''def {name}(blocks, base):
+    """{doc}"""
+    below = base
+    for b in blocks:
+        put_first_on_second(get_object_pose(b), get_object_pose(below))
+        below = b
+''',
+    "row": '''def {name}(blocks, x, y0):
+    """{doc}"""
+    for i, b in enumerate(blocks):
+        put_first_on_second(get_object_pose(b), Pose(Point3D(x, y0 + 0.05 * i, 0.02), Rotation.identity()))
+''',
+    "wall": '''def {name}(blocks, x, y0, per_row):
+    """{doc}"""
+    for i, b in enumerate(blocks):
+        level, col = divmod(i, per_row)
+        target = Pose(Point3D(x, y0 + 0.05 * col, 0.02 + 0.04 * level), Rotation.identity())
+        put_first_on_second(get_object_pose(b), target)
+''',
+    "zone": '''def {name}(blocks, zone):
+    """{doc}"""
+    centre = get_object_pose(zone).position
+    for i, b in enumerate(blocks):
+        put_first_on_second(get_object_pose(b), Pose(Point3D(centre.x, centre.y + 0.05 * (i - 1), 0.0),
+                                                      Rotation.identity()))
+''',
+}
+
+
+def scale_memory(root, n_skills, n_examples, seed):
+    """n_skills skills of four families (stack, row, wall, zone) and n_examples examples of 5 to 30
+    objects: stacks up to 5 high, rows, walls of two levels, blocks into zones; every final scene
+    as statics puts it (what a correct rollout ends with). A skill's first example was learned
+    with version 1 (another docstring), the rest and code.py are version 2."""
+    import random
+    rng = random.Random(seed)
+    families = list(SCALE_FAMILIES)
+    skills = [("%s_%02d" % (families[k % len(families)], k), families[k % len(families)]) for k in range(n_skills)]
+    learned = {name: [] for name, _ in skills}
+    for e in range(n_examples):
+        name, fam = skills[e % n_skills]
+        n_objects = 5 + rng.randrange(26)
+        # Blocks on a 6 cm grid, none on the build site (x 0.45..0.75, y -0.10..0.35).
+        spots = [(0.28 + 0.06 * i, -0.45 + 0.06 * j) for i in range(9) for j in range(16)]
+        spots = [p for p in spots if not (0.45 <= p[0] <= 0.75 and -0.10 <= p[1] <= 0.35)]
+        rng.shuffle(spots)
+        objs = [block(5 + i, spots[i][0], spots[i][1]) for i in range(n_objects)]
+        final = list(objs)
+        if fam == "stack":
+            n_task = 2 + rng.randrange(4)  # blocks put on the first one
+            bx, by = objs[0][1].position.x, objs[0][1].position.y
+            for lvl in range(1, n_task + 1):
+                final[lvl] = moved(objs[lvl], bx, by, level=lvl)
+            code = "objs = get_objects()\n%s(objs[1:%d], objs[0])\n" % (name, n_task + 1)
+            text = "stack %d blocks on the first one" % n_task
+        elif fam == "row":
+            n_task = 3 + rng.randrange(3)
+            for c in range(n_task):
+                final[c] = moved(objs[c], 0.60, 0.05 * c)
+            code = "objs = get_objects()\n%s(objs[:%d], 0.60, 0.0)\n" % (name, n_task)
+            text = "put %d blocks in a row" % n_task
+        elif fam == "wall":
+            n_task = 6
+            for i in range(n_task):
+                level, col = divmod(i, 3)
+                final[i] = moved(objs[i], 0.60, 0.05 * col, level=level)
+            code = "objs = get_objects()\n%s(objs[:6], 0.60, 0.0, 3)\n" % name
+            text = "build a wall of six blocks, three a row"
+        else:
+            z = zone(5 + n_objects, 0.60, 0.10)
+            for c in range(3):
+                final[c] = moved(objs[c], 0.60, 0.10 + 0.05 * (c - 1))
+            objs, final = objs + [z], final + [z]
+            code = "objs = get_objects()\n%s(objs[:3], objs[-1])\n" % name
+            text = "put three blocks in the zone"
+        version = 1 if not learned[name] else 2
+        doc = "%s (version %d)." % (fam.capitalize(), version)
+        ex = TaskExample(uuid.uuid5(uuid.NAMESPACE_URL, "skl-scale/%d/%d" % (seed, e)), text, code, config(objs),
+                         config(final), SCALE_FAMILIES[fam].format(name=name, doc=doc))
+        write_example(root, ex, numpy2=(e % 2 == 1))
+        learned[name].append(ex.id)
+    for name, fam in skills:
+        write_skill(root, name, SCALE_FAMILIES[fam].format(name=name, doc="%s (version 2)." % fam.capitalize()),
+                    learned[name])
+
+
 def write_skill(root, name, code, examples, core=False, numpy2=False):
     d = os.path.join(root, "skill_library", "skills", name)
     os.makedirs(d, exist_ok=True)
@@ -292,8 +382,17 @@ def main():
     ap.add_argument("--marker", default="/tmp/skl-cap-pwned", help="the file the malicious pickles would write")
     ap.add_argument("--git", action="store_true",
                     help="make DIR a git repository whose history still holds old_sweep (deleted in its last commit)")
+    ap.add_argument("--scale", metavar="SKILLS,EXAMPLES",
+                    help="instead: a memory of that many skills and examples (5 to 30 objects; stacks, rows, "
+                         "walls, zones), for bench/import")
+    ap.add_argument("--seed", type=int, default=1, help="with --scale: the layout's seed")
     args = ap.parse_args()
     root = args.dir
+    if args.scale:
+        n_skills, n_examples = (int(x) for x in args.scale.split(","))
+        os.makedirs(root, exist_ok=True)
+        scale_memory(root, n_skills, n_examples, args.seed)
+        return 0
     os.makedirs(os.path.join(root, "vector_db"), exist_ok=True)
     os.makedirs(os.path.join(root, "trajectories"), exist_ok=True)
     with open(os.path.join(root, "vector_db", "chroma.sqlite3"), "wb") as f:
