@@ -2,6 +2,7 @@
 // (engine/import/cap_options.h, docs/IMPORT.md).
 #include <filesystem>
 #include <map>
+#include <optional>
 
 #include "cli/commands.h"
 #include "cli/common.h"
@@ -79,12 +80,17 @@ Result<std::vector<TaskVerdict>> test_import(const engine::CapImportReport& rep)
     } else if (rec && rec->outcome == engine::Outcome::pass && cur && cur->outcome == engine::Outcome::pass) {
       v.cause = "reproduces";
     } else if (rec && rec->outcome == engine::Outcome::pass) {
-      v.cause = cur && cur->outcome == engine::Outcome::error ? "code drift since it was recorded" : "changed since it was recorded";
+      v.cause = cur && cur->outcome == engine::Outcome::error ? "code drift since it was recorded"
+                : cur && cur->outcome == engine::Outcome::flaky ? "flaky since it was recorded"
+                                                                 : "changed since it was recorded";
       v.detail = cur ? first_line(cur->reason) : "";
       if (cur) v.worst_mm = worst_error_mm(*cur);
     } else if (rec && rec->outcome == engine::Outcome::error) {
       v.cause = "exception in the code it was recorded with";
       v.detail = error_where(*rec) + ": " + first_line(rec->reason);
+    } else if (rec && (rec->outcome == engine::Outcome::skip || rec->outcome == engine::Outcome::flaky)) {
+      v.cause = rec->outcome == engine::Outcome::skip ? "could not be set up" : "flaky when recorded";
+      v.detail = first_line(rec->reason);
     } else {
       v.cause = "physics or placement";
       if (rec) v.worst_mm = worst_error_mm(*rec), v.detail = first_line(rec->reason);
@@ -105,8 +111,8 @@ int run_import_cap(const ImportOptions& o) {
   std::string dir = o.dir;
   if (dir.empty()) {
     // Default: <memory folder's name>-skl beside the current directory's files, as git clone does.
-    std::string base = fs::path(io.memory_dir).lexically_normal().filename().string();
-    if (base.empty() || base == "." || base == "..") base = fs::absolute(io.memory_dir).lexically_normal().filename().string();
+    std::error_code ec;
+    std::string base = fs::weakly_canonical(fs::absolute(io.memory_dir, ec), ec).filename().string();
     dir = (base.empty() ? std::string("memory") : base) + "-skl";
   }
   io.repo_dir = at_dir(dir);
@@ -120,10 +126,11 @@ int run_import_cap(const ImportOptions& o) {
   if (!rep) return report(rep.error());
   std::vector<TaskVerdict> verdicts;
   int not_reproduced = 0;
+  std::optional<Error> test_error;  // the import stands; the report is printed, then the error
   if (o.test) {
     auto v = test_import(*rep);
-    if (!v) return report(v.error());
-    verdicts = std::move(*v);
+    if (!v) test_error = v.error();
+    else verdicts = std::move(*v);
     for (const auto& x : verdicts) not_reproduced += x.cause != "reproduces" && x.cause != "known-bad data";
   }
   if (o.json) {
@@ -137,6 +144,7 @@ int run_import_cap(const ImportOptions& o) {
       j["test"] = tests;
     }
     out_json(j);
+    if (test_error) return report(*test_error);
     return not_reproduced > 0 ? 1 : 0;
   }
   std::string t = "Imported " + std::to_string(rep->skills.size()) + " skills and " + std::to_string(rep->tasks) +
@@ -182,6 +190,7 @@ int run_import_cap(const ImportOptions& o) {
   }
   t += "next: cd " + rep->repo_dir + " && skl log && skl test\n";
   out(t);
+  if (test_error) return report(*test_error);
   return not_reproduced > 0 ? 1 : 0;
 }
 

@@ -735,7 +735,9 @@ Result<Json> Runtime::unpickle(const std::string& kind, const std::string& bytes
   if (!proto::send_message(m.sock, msg.dump(), true))
     return env_error(std::string("cannot send to the Python runtime: ") + std::strerror(errno));
   SKL_TRY(Json z, m.receive_for(id));
-  if (z.contains("error")) return Error{ErrorKind::invalid, z.value("error", std::string()), ""};
+  if (z.contains("error"))
+    return Error{z.value("environment", false) ? ErrorKind::environment : ErrorKind::invalid, z.value("error", std::string()),
+                 ""};
   return z.value("result", Json::object());
 }
 

@@ -568,7 +568,8 @@ class Zygote {
     }
     std::string scratch = m_scratch_parent + "/skl-unpickle-XXXXXX";
     if (!::mkdtemp(scratch.data()))
-      return respond({{"id", id}, {"error", "cannot create a scratch directory: " + std::string(std::strerror(errno))}});
+      return respond({{"id", id}, {"error", "cannot create a scratch directory: " + std::string(std::strerror(errno))},
+                      {"environment", true}});
     auto cleanup = [&] {
       std::error_code ec;
       std::filesystem::remove_all(scratch, ec);
@@ -576,7 +577,7 @@ class Zygote {
     int rp[2];
     if (::pipe2(rp, O_CLOEXEC) != 0) {
       cleanup();
-      return respond({{"id", id}, {"error", std::string("pipe: ") + std::strerror(errno)}});
+      return respond({{"id", id}, {"error", std::string("pipe: ") + std::strerror(errno)}, {"environment", true}});
     }
     std::fflush(nullptr);
     PyOS_BeforeFork();
@@ -598,7 +599,7 @@ class Zygote {
       limits.cpu_sec = 20;
       Json reply;
       if (auto err = sandbox::confine(m_prepared, scratch, limits, /*scope_signals=*/true); !err.empty()) {
-        reply = {{"error", "cannot confine the pickle reader: " + err}};
+        reply = {{"error", "cannot confine the pickle reader: " + err}, {"environment", true}};
       } else {
         try {
           py::object r = py::module_::import("skl_capread").attr("read_message")(py::bytes(data), kind);
@@ -617,7 +618,7 @@ class Zygote {
     if (pid < 0) {
       ::close(rp[0]);
       cleanup();
-      return respond({{"id", id}, {"error", std::string("fork: ") + std::strerror(errno)}});
+      return respond({{"id", id}, {"error", std::string("fork: ") + std::strerror(errno)}, {"environment", true}});
     }
     // Everything the child writes, until it closes the pipe or the deadline passes.
     std::string got;
@@ -658,7 +659,9 @@ class Zygote {
       if (WIFSIGNALED(status) && WTERMSIG(status) == SIGXCPU) why = "it used more than 20 s of CPU";
       return respond({{"id", id}, {"error", "the pickle reader failed: " + why}});
     }
-    if (reply.contains("error")) return respond({{"id", id}, {"error", reply.value("error", std::string("?"))}});
+    if (reply.contains("error"))
+      return respond({{"id", id}, {"error", reply.value("error", std::string("?"))},
+                      {"environment", reply.value("environment", false)}});
     respond({{"id", id}, {"result", reply["result"]}});
   }
 

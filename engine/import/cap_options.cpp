@@ -2,14 +2,22 @@
 #include "engine/import/cap_options.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
+#include <optional>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <set>
 #include <sstream>
 
+#include <fcntl.h>
 #include <git2.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
 
 #include "engine/git.h"
 #include "engine/repo_impl.h"
@@ -32,19 +40,41 @@ const std::set<std::string> k_namespace = {
     "check_grasp", "say", "get_point_at_distance_and_rotation_from_point", "RobotError", "Point3D", "Pose",
     "Rotation", "TaskObject", "AABBBoundingBox", "Workspace"};
 
-constexpr std::uintmax_t k_max_file = 64u << 20;
+constexpr size_t k_max_file = 64u << 20;
 constexpr double k_moved_m = 0.01;  // an object counts as moved beyond this x-y distance
 
+// A file of the memory: a regular file, never through a symbolic link (a memory is untrusted: a
+// link could read anything the user can, or a /proc file that never ends), at most 64 MB whatever
+// its size says.
 Result<std::string> read_file(const fs::path& p) {
-  std::error_code ec;
-  auto size = fs::file_size(p, ec);
-  if (ec) return Error::invalid("cannot read " + p.string() + ": " + ec.message());
-  if (size > k_max_file) return Error::invalid(p.string() + " is larger than 64 MB");
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  if (!in && !in.eof()) return Error::invalid("cannot read " + p.string());
-  return s.str();
+  int fd = ::open(p.c_str(), O_RDONLY | O_NOFOLLOW | O_CLOEXEC | O_NONBLOCK);
+  if (fd < 0)
+    return Error::invalid("cannot read " + p.string() + ": " +
+                          (errno == ELOOP ? std::string("it is a symbolic link") : std::strerror(errno)));
+  struct stat st {};
+  if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+    ::close(fd);
+    return Error::invalid("cannot read " + p.string() + ": not a regular file");
+  }
+  std::string out;
+  char buf[1 << 16];
+  for (;;) {
+    ssize_t n = ::read(fd, buf, sizeof buf);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) {
+      int e = errno;
+      ::close(fd);
+      return Error::invalid("cannot read " + p.string() + ": " + std::strerror(e));
+    }
+    if (n == 0) break;
+    out.append(buf, static_cast<size_t>(n));
+    if (out.size() > k_max_file) {
+      ::close(fd);
+      return Error::invalid(p.string() + " is larger than 64 MB");
+    }
+  }
+  ::close(fd);
+  return out;
 }
 
 struct CapSkill {
@@ -175,6 +205,17 @@ const format::SceneObject* by_id(const format::Scene& s, const std::string& id) 
   return nullptr;
 }
 
+// 8-4-4-4-12 lowercase hex, as uuid.UUID prints it.
+bool is_uuid(const std::string& s) {
+  if (s.size() != 36) return false;
+  for (size_t i = 0; i < s.size(); ++i) {
+    bool dash = i == 8 || i == 13 || i == 18 || i == 23;
+    if (dash ? s[i] != '-' : !std::isxdigit(static_cast<unsigned char>(s[i])) || std::isupper(static_cast<unsigned char>(s[i])))
+      return false;
+  }
+  return true;
+}
+
 std::string join(const std::vector<std::string>& v, const std::string& sep = ", ") {
   std::string out;
   for (const auto& s : v) out += (out.empty() ? "" : sep) + s;
@@ -207,8 +248,15 @@ Result<CapImportReport> import_cap_options(const CapImportOptions& opts, runtime
     return Error::invalid("'" + opts.memory_dir + "' is not a cap_options memory: it has neither "
                           "skill_library/skills/ nor example_library/examples/",
                           "give the folder that holds skill_library/ and example_library/");
+  for (const fs::path& d : {mem / "skill_library", skills_dir, mem / "example_library", examples_dir})
+    if (fs::is_symlink(d, ec))
+      return Error::invalid("'" + d.string() + "' is a symbolic link: refused (a memory is read only where it is)");
   {
-    fs::path target = fs::absolute(opts.repo_dir, ec);
+    fs::path target = fs::weakly_canonical(fs::absolute(opts.repo_dir, ec), ec);
+    fs::path source = fs::weakly_canonical(fs::absolute(mem, ec), ec);
+    auto rel = target.lexically_relative(source);
+    if (!rel.empty() && *rel.begin() != "..")
+      return Error::invalid("'" + opts.repo_dir + "' is inside the memory folder", "give a directory outside it");
     if (fs::exists(target, ec) && !(fs::is_directory(target, ec) && fs::is_empty(target, ec)))
       return Error::invalid("'" + opts.repo_dir + "' exists and is not an empty directory",
                             "give a new directory for the imported repository");
@@ -285,6 +333,14 @@ Result<CapImportReport> import_cap_options(const CapImportOptions& opts, runtime
     e.initial = j->value("initial", Json());
     e.final = j->value("final", Json());
     if (e.uuid.empty()) e.uuid = d.filename().string();
+    if (!is_uuid(e.uuid)) {
+      defect("unreadable", where, "its id is not a uuid");
+      continue;
+    }
+    if (examples.count(e.uuid)) {
+      defect("duplicate", where, "the same example id as another folder (" + e.uuid + "): only the first is imported");
+      continue;
+    }
     if (e.task.empty()) {
       // code.py's first line: "# TASK: <text>".
       if (auto c = read_file(d / "code.py"); c && c->rfind("# TASK:", 0) == 0)
@@ -300,6 +356,7 @@ Result<CapImportReport> import_cap_options(const CapImportOptions& opts, runtime
     examples[e.uuid] = std::move(e);
   }
   rep.examples = static_cast<int>(examples.size());
+  std::optional<Error> env_error;  // the runtime failed under a parse helper: the import stops
 
   // ---- skills the examples call that the memory no longer defines: from git, if it has history --
   std::map<std::string, std::vector<std::string>> free_calls_cache;
@@ -307,7 +364,9 @@ Result<CapImportReport> import_cap_options(const CapImportOptions& opts, runtime
     auto it = free_calls_cache.find(code);
     if (it != free_calls_cache.end()) return it->second;
     std::vector<std::string> out;
-    if (auto j = rt.parse("free_calls", code); j && j->contains("calls"))
+    auto j = rt.parse("free_calls", code);
+    if (!j && j.error().kind == ErrorKind::environment && !env_error) env_error = j.error();
+    if (j && j->contains("calls"))
       for (const Json& x : (*j)["calls"])
         if (x.is_string()) out.push_back(x.get<std::string>());
     return free_calls_cache.emplace(code, std::move(out)).first->second;
@@ -321,7 +380,11 @@ Result<CapImportReport> import_cap_options(const CapImportOptions& opts, runtime
         for (const auto& name : free_calls(*c))
           if (!skills.count(name) && !k_namespace.count(name) && format::check_skill_name(name)) wanted.insert(name);
     }
+    // A name whose folder is in the memory (but unreadable) is not deleted: it is not recovered.
+    for (auto it = wanted.begin(); it != wanted.end();)
+      it = fs::exists(skills_dir / *it, ec) ? wanted.erase(it) : std::next(it);
     for (auto& [name, found] : recover_deleted(mem, wanted)) {
+      if (found.deleted_in.empty()) continue;  // still at the history's tip: not deleted
       CapSkill s;
       s.name = name;
       s.code = found.code;
@@ -344,6 +407,7 @@ Result<CapImportReport> import_cap_options(const CapImportOptions& opts, runtime
     if (it != convert_cache.end()) return it->second;
     Converted c;
     auto j = rt.parse("cap_convert", code, name);
+    if (!j && j.error().kind == ErrorKind::environment && !env_error) env_error = j.error();
     if (!j) c.error = j.error().message;
     else if (j->contains("error")) c.error = (*j)["error"].is_string() ? (*j)["error"].get<std::string>() : (*j)["error"].dump();
     else {
@@ -381,7 +445,16 @@ Result<CapImportReport> import_cap_options(const CapImportOptions& opts, runtime
     std::function<void(const std::string&)> visit = [&](const std::string& n) {
       if (placed.count(n) || visiting.count(n)) return;
       visiting.insert(n);
-      for (const auto& callee : convert(n, skills[n].code).calls)
+      // What it calls, and what its examples and the versions they ran with call: those must exist
+      // before its first example is committed.
+      std::set<std::string> callees(convert(n, skills[n].code).calls.begin(), convert(n, skills[n].code).calls.end());
+      for (const auto& e : skills[n].examples)
+        if (auto it = examples.find(e); it != examples.end()) {
+          for (const auto& c : free_calls(it->second.code)) callees.insert(c);
+          if (it->second.skill_code)
+            for (const auto& c : free_calls(*it->second.skill_code)) callees.insert(c);
+        }
+      for (const auto& callee : callees)
         if (skills.count(callee) && callee != n) visit(callee);
       visiting.erase(n);
       placed.insert(n);
@@ -392,14 +465,24 @@ Result<CapImportReport> import_cap_options(const CapImportOptions& opts, runtime
 
   // ---- examples to skills --------------------------------------------------------------------
   std::map<std::string, std::string> owner;  // example uuid -> skill name
-  for (const auto& n : order)
+  for (const auto& n : order) {
+    std::set<std::string> seen;
     for (const auto& e : skills[n].examples) {
+      if (!seen.insert(e).second) {
+        defect("duplicate", "skill " + n, "lists example " + e + " twice: imported once");
+        continue;
+      }
       if (!examples.count(e)) {
         defect("unreadable", "skill " + n, "learned example " + e + ", which the memory does not hold (or could not be read)");
         continue;
       }
+      if (auto it = owner.find(e); it != owner.end()) {
+        defect("duplicate", "example " + e, "learned by both " + it->second + " and " + n + ": imported as a task of " + it->second);
+        continue;
+      }
       owner.emplace(e, n);
     }
+  }
   for (const auto& [id, e] : examples) {
     if (owner.count(id)) continue;
     for (const auto& c : free_calls(e.code))
@@ -411,9 +494,27 @@ Result<CapImportReport> import_cap_options(const CapImportOptions& opts, runtime
       defect("no-skill", "example " + id, "no skill learned it and its code calls none: not imported");
   }
 
+  if (env_error) return *env_error;
+
   // ---- the repository and its history ---------------------------------------------------------
   progress("creating " + opts.repo_dir);
-  SKL_TRY(Repo repo, Repo::init(opts.repo_dir, ctx));
+  // The directory is the import's: removed again when the import fails after creating it.
+  const fs::path target = fs::absolute(opts.repo_dir, ec);
+  const bool existed = fs::exists(target, ec);
+  auto remove_target = [&] {
+    std::error_code e2;
+    if (existed) {
+      for (const auto& entry : fs::directory_iterator(target, e2)) fs::remove_all(entry.path(), e2);
+    } else {
+      fs::remove_all(target, e2);
+    }
+  };
+  auto created = Repo::init(opts.repo_dir, ctx);
+  if (!created) {
+    remove_target();
+    return created.error();
+  }
+  Repo repo = std::move(*created);
   rep.repo_dir = repo.workdir();
   RepoImpl& r = repo.impl();
   std::map<std::string, CapSkillReport> skill_reports;
@@ -468,10 +569,15 @@ Result<CapImportReport> import_cap_options(const CapImportOptions& opts, runtime
       std::string version = current.source;  // what an example without skill_code ran with
       std::vector<std::string> mine;
       for (const auto& e : s.examples)
-        if (owner.count(e) && owner[e] == name) mine.push_back(e);
+        if (owner.count(e) && owner[e] == name && std::find(mine.begin(), mine.end(), e) == mine.end()) mine.push_back(e);
       for (const auto& [id, o] : owner)
         if (o == name && std::find(s.examples.begin(), s.examples.end(), id) == s.examples.end()) mine.push_back(id);
-      if (!mine.empty() && examples[mine.front()].skill_code) version = convert(name, *examples[mine.front()].skill_code).source;
+      // Before its first example: the first version one of its examples ran with (else code.py).
+      for (const auto& eid : mine)
+        if (const auto& sc = examples[eid].skill_code; sc && convert(name, *sc).error.empty()) {
+          version = convert(name, *sc).source;
+          break;
+        }
       for (const auto& eid : mine) {
         const CapExample& e = examples[eid];
         const std::string where = "example " + eid;
@@ -577,7 +683,14 @@ Result<CapImportReport> import_cap_options(const CapImportOptions& opts, runtime
     }
     return ok();
   });
-  SKL_TRY_STATUS(written);
+  if (!written) {
+    remove_target();
+    return written.error();
+  }
+  if (env_error) {
+    remove_target();
+    return *env_error;
+  }
   for (const auto& name : order) rep.skills.push_back(skill_reports[name]);
   return rep;
 }

@@ -77,7 +77,7 @@ class Rotation:
 
     def quat(self):
         s = self.state
-        q = s[0] if isinstance(s, tuple) and s else s
+        q = _plain(s[0] if isinstance(s, tuple) and s else s)
         q = numpy.asarray(q, dtype=float).reshape(-1)
         if q.size != 4:
             raise pickle.UnpicklingError("a Rotation's state is not one quaternion")
@@ -107,24 +107,116 @@ def _safe_uuid(value=None):
     return value
 
 
-def _numpy_global(name):
-    core = getattr(numpy, "core", None)
-    multiarray = getattr(core, "multiarray", None) if core is not None else None
-    if name == "_reconstruct" and multiarray is not None:
-        return multiarray._reconstruct
-    if name == "scalar" and multiarray is not None:
-        return multiarray.scalar
-    raise pickle.UnpicklingError("numpy's '%s' is not allowed in a cap_options pickle" % name)
+# ---- numpy, without numpy's C code ever seeing the pickle's state ---------------------------------
+# numpy's own dtype and array reconstruction trust their state (a BUILD can give a dtype fields or
+# subarrays that read beyond its buffer, or object items over raw bytes). So the pickle only ever
+# reaches these stand-ins, which accept plain numeric and text dtypes and arrays whose bytes match
+# their shape, and build the numpy values themselves.
+
+_KINDS = {"b", "i", "u", "f", "c", "U"}
+_MAX_ITEMS = 1 << 24  # an example's image is 480 x 640 x 3 = 921,600
+
+
+class DType:
+    """numpy.dtype(spec, align, copy) as pickled, then BUILD with (version, byteorder, subarray,
+    names, fields, elsize, alignment, flags): only a plain numeric or text dtype, or 'O'."""
+
+    def __init__(self, spec="f8", align=False, copy=False):
+        if not isinstance(spec, str) or len(spec) > 8:
+            raise pickle.UnpicklingError("a numpy dtype that is not a plain type name")
+        self.spec = spec
+        self.order = "="
+
+    def __setstate__(self, state):
+        if not isinstance(state, tuple) or len(state) < 2 or state[1] not in ("<", ">", "|", "="):
+            raise pickle.UnpicklingError("a numpy dtype with an unknown state")
+        if any(x is not None for x in state[2:5]):
+            raise pickle.UnpicklingError("a numpy dtype with fields or a subarray: refused")
+        self.order = state[1]
+
+    def numpy(self):
+        if self.spec == "O":
+            return numpy.dtype(object)
+        try:
+            dt = numpy.dtype(self.spec)
+        except TypeError:
+            raise pickle.UnpicklingError("an unknown numpy dtype '%s'" % self.spec)
+        if dt.kind not in _KINDS or dt.fields is not None or dt.subdtype is not None:
+            raise pickle.UnpicklingError("numpy dtype '%s' is not a plain number or text" % self.spec)
+        return dt.newbyteorder(self.order) if self.order in "<>" else dt
+
+
+class Array:
+    """An ndarray as pickled (_reconstruct, then BUILD with (version, shape, dtype, fortran,
+    data)); .value is the numpy array built from checked bytes (or, for dtype object, items)."""
+
+    def __init__(self, *args):
+        self.value = None
+
+    def __setstate__(self, state):
+        if not isinstance(state, tuple) or len(state) != 5:
+            raise pickle.UnpicklingError("an ndarray with an unknown state")
+        _, shape, dtype, fortran, data = state
+        if not isinstance(dtype, DType) or not isinstance(shape, tuple) or \
+                not all(isinstance(n, int) and not isinstance(n, bool) and n >= 0 for n in shape) or len(shape) > 8:
+            raise pickle.UnpicklingError("an ndarray with a bad shape or dtype")
+        count = 1
+        for n in shape:
+            count *= n
+        if count > _MAX_ITEMS:
+            raise pickle.UnpicklingError("an ndarray of more than %d items" % _MAX_ITEMS)
+        dt = dtype.numpy()
+        if dt == numpy.dtype(object):
+            if not isinstance(data, list) or len(data) != count:
+                raise pickle.UnpicklingError("an object ndarray whose items do not match its shape")
+            a = numpy.empty(count, dtype=object)
+            for i, x in enumerate(data):
+                a[i] = x
+        else:
+            if not isinstance(data, (bytes, bytearray)) or len(data) != count * dt.itemsize:
+                raise pickle.UnpicklingError("an ndarray whose bytes do not match its shape")
+            a = numpy.frombuffer(bytes(data), dtype=dt).copy()
+        self.value = a.reshape(shape, order="F" if fortran else "C")
+
+
+def _reconstruct(cls=None, shape=None, typecode=None):
+    return Array()
+
+
+def _scalar(dtype, data=None):
+    if not isinstance(dtype, DType):
+        raise pickle.UnpicklingError("a numpy scalar without a dtype")
+    dt = dtype.numpy()
+    if dt == numpy.dtype(object):
+        return data
+    if not isinstance(data, (bytes, bytearray)) or len(data) != dt.itemsize:
+        raise pickle.UnpicklingError("a numpy scalar whose bytes do not match its dtype")
+    return numpy.frombuffer(bytes(data), dtype=dt)[0].item()
+
+
+def _ndarray(shape=(0,), dtype=None, buffer=None, *rest):
+    """numpy.ndarray(shape, dtype, buffer) called by a REDUCE: the same checks as Array."""
+    a = Array()
+    if isinstance(shape, int):
+        shape = (shape,)
+    a.__setstate__((1, tuple(shape), dtype if isinstance(dtype, DType) else DType("f8"), False,
+                    b"" if buffer is None else buffer))
+    return a
+
+
+def _plain(v):
+    """An Array's numpy value; anything else as it is."""
+    return v.value if isinstance(v, Array) else v
 
 
 class Unpickler(pickle.Unpickler):
     def find_class(self, module, name):
         if (module, name) in _RECORD_CLASSES:
             return _record_type(module, name)
-        if module in ("numpy.core.multiarray", "numpy._core.multiarray"):
-            return _numpy_global(name)
-        if (module, name) in (("numpy", "ndarray"), ("numpy", "dtype")):
-            return getattr(numpy, name)
+        if module in ("numpy.core.multiarray", "numpy._core.multiarray") and name in ("_reconstruct", "scalar"):
+            return _reconstruct if name == "_reconstruct" else _scalar
+        if module == "numpy" and name in ("ndarray", "dtype"):
+            return _ndarray if name == "ndarray" else DType
         if module == "scipy.spatial.transform._rotation" and name == "Rotation":
             return Rotation
         if module == "uuid" and name == "UUID":
@@ -166,6 +258,7 @@ def _num(v, what):
 
 
 def _vec(v, n, what):
+    v = _plain(v)
     if isinstance(v, Record) and v.kind == "Point3D":
         return [_num(v.get(k), "%s.%s" % (what, k)) for k in ("x", "y", "z")]
     a = numpy.asarray(v, dtype=object).reshape(-1) if isinstance(v, (list, tuple, numpy.ndarray)) else None
@@ -189,7 +282,7 @@ def _object(obj, pose, what):
         raise Bad("%s is not a TaskObject" % what)
     if not (isinstance(pose, Record) and pose.kind == "Pose"):
         raise Bad("%s has no Pose" % what)
-    size = obj.get("size")
+    size = _plain(obj.get("size"))
     size_list = list(numpy.asarray(size, dtype=object).reshape(-1)) if size is not None else []
     rot = pose.get("rotation")
     if not isinstance(rot, Rotation):

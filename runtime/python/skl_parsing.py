@@ -163,8 +163,10 @@ def check(code, filename="<code>"):
 
 # ---- cap_options skill files (skl import cap-options) --------------------------------------------
 
-# Modules whose names every rollout's namespace already holds: importing them is a no-op there.
-_NAMESPACE_MODULES = ("utils.core_types", "utils.core_primitives", "utils")
+import re
+
+# `from <one of these> import names` is dropped: every rollout's namespace already has those names.
+_NAMESPACE_MODULES = ("utils.core_types", "utils.core_primitives")
 
 
 def _is_docstring(node):
@@ -172,29 +174,104 @@ def _is_docstring(node):
         isinstance(node.value.value, str)
 
 
+def _source_lines(code):
+    """The lines as Python's tokenizer sees them (\\r\\n, \\r, \\n only; str.splitlines() also
+    splits on form feeds, U+2028 and others, which Python does not)."""
+    return re.split(r"\r\n|\r|\n", code)
+
+
 def _multiline_strings(node):
-    """Lines of string constants in `node` that span lines and are not docstrings."""
+    """Lines of string or bytes constants in `node` that span lines and are not docstrings."""
     docs = set()
     for n in ast.walk(node):
         if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef, ast.Module)) and n.body and \
                 _is_docstring(n.body[0]):
             docs.add(id(n.body[0].value))
-    return sorted(n.lineno for n in ast.walk(node) if isinstance(n, ast.Constant) and isinstance(n.value, str)
+    return sorted(n.lineno for n in ast.walk(node) if isinstance(n, ast.Constant) and isinstance(n.value, (str, bytes))
                   and n.end_lineno != n.lineno and id(n) not in docs)
 
 
+def _immutable_constant(node):
+    try:
+        v = ast.literal_eval(node)
+    except (ValueError, TypeError, SyntaxError, MemoryError, RecursionError):
+        return False
+
+    def ok(x):
+        return x is None or isinstance(x, (bool, int, float, complex, str, bytes)) or \
+            (isinstance(x, (tuple, frozenset)) and all(ok(y) for y in x))
+    return ok(v)
+
+
+def _bound_names(node):
+    """Names a top-level statement binds at module level."""
+    if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+        return {node.name}
+    if isinstance(node, (ast.Import, ast.ImportFrom)):
+        return {(a.asname or a.name).split(".")[0] for a in node.names}
+    out = set()
+    for n in ast.walk(node):
+        if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Store):
+            out.add(n.id)
+    return out
+
+
+def _function_locals(fn):
+    """Parameters and names assigned in fn's own body (not in nested functions)."""
+    a = fn.args
+    names = {x.arg for x in a.posonlyargs + a.args + a.kwonlyargs}
+    names |= {x.arg for x in (a.vararg, a.kwarg) if x is not None}
+    stack = list(fn.body)
+    while stack:
+        n = stack.pop()
+        if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+            names.add(n.name)
+            continue
+        if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Store):
+            names.add(n.id)
+        elif isinstance(n, (ast.Import, ast.ImportFrom)):
+            names |= {(x.asname or x.name).split(".")[0] for x in n.names}
+        stack.extend(ast.iter_child_nodes(n))
+    return names
+
+
+def _free_names(node):
+    """Names a moved statement reads that it does not bind itself (approximately: loads minus its
+    own parameters and stores)."""
+    loads = {n.id for n in ast.walk(node) if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Load)}
+    stores = {n.id for n in ast.walk(node) if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Store)}
+    params = {x.arg for x in ast.walk(node) if isinstance(x, ast.arg)}
+    return loads - stores - params
+
+
+def _is_main_guard(node):
+    t = getattr(node, "test", None)
+    return isinstance(node, ast.If) and isinstance(t, ast.Compare) and isinstance(t.left, ast.Name) and \
+        t.left.id == "__name__"
+
+
 def cap_convert(code, name):
-    """A cap_options skill file as one skl skill (SPEC §11, docs/IMPORT.md): the top-level
-    `def NAME(` keeps its header; imports of utils.core_types/core_primitives are dropped (every
-    rollout has those names), other imports, helper functions, classes and top-level statements
-    move, in their order, to the top of the function's body; a module docstring becomes the
-    function's docstring when it has none (else it is dropped). Returns {"source", "conversions"
-    (one line each), "defs" (the other top-level functions), "calls"} or {"error"}."""
+    """A cap_options skill file as one skl skill (SPEC §11, docs/IMPORT.md), only where that keeps
+    its behaviour. The top-level `def NAME(` keeps its header; `from utils.core_types import ...`
+    and `from utils.core_primitives import ...` (without aliases) are dropped, every rollout has
+    those names; other imports, helper functions, classes and constants move, in their order, to
+    the top of the function's body; an `if __name__ == ...` block (test code) is dropped; a module
+    docstring becomes the function's docstring when it has none (else it is dropped). Anything
+    whose meaning would change when moved is refused with the line: module state other than an
+    immutable constant, a top-level call, `global`, a moved name the function also binds or
+    that a helper reads while the function binds it, a moved name in the def's decorators,
+    defaults or annotations, two definitions of NAME, statements sharing a line, strings spanning
+    lines. Returns {"source", "conversions" (one line each), "defs" (the other top-level
+    functions), "calls"} or {"error"}."""
     filename = "skills/%s/code.py" % name
     tree, err = parse(code, filename)
     if err:
         return {"error": err["message"] + (" (line %d)" % err["line"] if err.get("line") else "")}
-    lines = code.splitlines()
+    lines = _source_lines(code)
+
+    def refuse(line, why):
+        return {"error": "line %d: %s: convert the file by hand" % (line, why)}
+
     body = list(tree.body)
     module_doc = None
     if body and _is_docstring(body[0]):
@@ -203,64 +280,109 @@ def cap_convert(code, name):
     if not fns:
         found = ", ".join("'%s'" % n.name for n in body if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef)))
         return {"error": "the file defines no function '%s' (functions: %s)" % (name, found or "none")}
-    fn = fns[-1]  # as Python: a later definition replaces an earlier one
+    if len(fns) > 1:
+        return refuse(fns[1].lineno, "'%s' is defined twice" % name)
+    fn = fns[0]
+    for n in ast.walk(tree):
+        if isinstance(n, (ast.Global, ast.Nonlocal)):
+            return refuse(n.lineno, "'%s' would mean something else inside %s()" %
+                          ("global" if isinstance(n, ast.Global) else "nonlocal", name))
+    starts = {}
+    for n in tree.body:
+        first = n.decorator_list[0].lineno if getattr(n, "decorator_list", None) else n.lineno
+        for other_line in range(first, n.end_lineno + 1):
+            if other_line in starts:
+                return refuse(other_line, "two statements share a line")
+            starts[other_line] = n
     conversions, moved, defs = [], [], []
     for n in body:
         if n is fn:
             continue
-        if isinstance(n, ast.ImportFrom) and not n.level and (n.module or "") in _NAMESPACE_MODULES:
+        if isinstance(n, ast.ImportFrom) and not n.level and (n.module or "") in _NAMESPACE_MODULES and \
+                all(a.asname is None for a in n.names):
             conversions.append("line %d: dropped 'from %s import ...' (every rollout has those names)" %
                                (n.lineno, n.module))
             continue
-        if isinstance(n, ast.Import) and all(a.name in _NAMESPACE_MODULES and a.asname is None for a in n.names):
-            conversions.append("line %d: dropped 'import %s' (every rollout has those names)" %
-                               (n.lineno, ", ".join(a.name for a in n.names)))
+        if _is_main_guard(n):
+            conversions.append("line %d: dropped the 'if __name__ == ...' block (test code, not part of the skill)" % n.lineno)
             continue
         if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef)):
             defs.append(n.name)
-            what = "function '%s'" % n.name if n.name != name else "an earlier definition of '%s'" % name
-            if n.name == name:
-                conversions.append("line %d: dropped %s (the later one is the one that ran)" % (n.lineno, what))
-                continue
-            conversions.append("line %d: moved %s into %s()" % (n.lineno, what, name))
-        elif isinstance(n, (ast.Import, ast.ImportFrom)):
-            conversions.append("line %d: moved the import into %s()" % (n.lineno, name))
+            conversions.append("line %d: moved function '%s' into %s()" % (n.lineno, n.name, name))
         elif isinstance(n, ast.ClassDef):
             conversions.append("line %d: moved class '%s' into %s()" % (n.lineno, n.name, name))
+        elif isinstance(n, (ast.Import, ast.ImportFrom)):
+            modules = [a.name for a in n.names] if isinstance(n, ast.Import) else [n.module or ""]
+            bad = [m for m in modules if n.__class__ is ast.ImportFrom and n.level or not skl_policy.allowed(m)]
+            conversions.append("line %d: moved the import into %s()%s" % (
+                n.lineno, name, "; skl does not allow importing %s: the skill will raise ImportError" %
+                ", ".join("'%s'" % m for m in bad) if bad else ""))
+        elif isinstance(n, (ast.Assign, ast.AnnAssign)) and n.value is not None and _immutable_constant(n.value) and \
+                all(isinstance(t, ast.Name) for t in (n.targets if isinstance(n, ast.Assign) else [n.target])):
+            conversions.append("line %d: moved the constant %s into %s()" % (
+                n.lineno, ", ".join(sorted(_bound_names(n))), name))
+        elif isinstance(n, (ast.Assign, ast.AnnAssign, ast.AugAssign)):
+            return refuse(n.lineno, "module state made again on every call of %s() once moved (only immutable "
+                                    "constants move)" % name)
+        elif isinstance(n, ast.Expr):
+            return refuse(n.lineno, "a top-level expression would run on every call of %s()" % name)
         else:
-            conversions.append("line %d: moved a top-level statement into %s()" % (n.lineno, name))
+            return refuse(n.lineno, "a top-level %s would run on every call of %s()" % (type(n).__name__, name))
         bad = _multiline_strings(n)
         if bad:
-            return {"error": "line %d: a string spanning lines would change if moved into %s(): convert the file "
-                             "by hand" % (bad[0], name)}
+            return refuse(bad[0], "a string spanning lines would change if moved into %s()" % name)
         moved.append(n)
+    # What moves must mean the same inside the function.
+    local = _function_locals(fn)
+    header_names = set()
+    for part in fn.decorator_list + fn.args.defaults + [d for d in fn.args.kw_defaults if d is not None] + \
+            [x.annotation for x in fn.args.posonlyargs + fn.args.args + fn.args.kwonlyargs if x.annotation] + \
+            ([fn.returns] if fn.returns else []):
+        header_names |= {x.id for x in ast.walk(part) if isinstance(x, ast.Name)}
+    for n in moved:
+        for b in sorted(_bound_names(n)):
+            if b in local:
+                return refuse(n.lineno, "'%s' is both module-level and local to %s()" % (b, name))
+            if b in header_names:
+                return refuse(n.lineno, "'%s' is used by the def line of %s(), before its body runs" % (b, name))
+            if b == name:
+                return refuse(n.lineno, "it rebinds '%s'" % name)
+        if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+            for f in sorted(_free_names(n) & local):
+                return refuse(n.lineno, "'%s' reads '%s', which %s() binds: moved, it would see %s()'s" %
+                              (n.name, f, name, name))
     start = fn.decorator_list[0].lineno if fn.decorator_list else fn.lineno
     first = fn.body[0]
     if first.lineno == fn.lineno:
-        return {"error": "line %d: the body of '%s' is on its def line: convert the file by hand" % (fn.lineno, name)}
+        return refuse(fn.lineno, "the body of '%s' is on its def line" % name)
     has_doc = _is_docstring(first)
     header_end = first.end_lineno if has_doc else first.lineno - 1
-    body_line = fn.body[1] if has_doc and len(fn.body) > 1 else first
-    indent = lines[body_line.lineno - 1][:len(lines[body_line.lineno - 1]) - len(lines[body_line.lineno - 1].lstrip())] \
-        or "    "
+    body_line = lines[(fn.body[1] if has_doc and len(fn.body) > 1 else first).lineno - 1]
+    indent = body_line[:len(body_line) - len(body_line.lstrip())] or "    "
     out = lines[start - 1:header_end]
     if module_doc is not None:
         if has_doc:
             conversions.append("line %d: dropped the module docstring (%s() has its own)" % (module_doc.lineno, name))
         else:
             doc = ast.get_docstring(tree, clean=True) or ""
-            out.append(indent + '"""' + doc.replace("\\", "\\\\").replace('"""', '\\"\\"\\"').replace("\n", "\n" + indent)
-                       + '"""')
+            literal = '"""' + doc.replace("\n", "\n" + indent) + '"""'
+            if '"""' in doc or doc.endswith('"') or "\\" in doc or "\r" in doc:
+                literal = repr(doc)
+            out.append(indent + literal)
             conversions.append("line %d: the module docstring became %s()'s docstring" % (module_doc.lineno, name))
     for n in moved:
-        s = n.decorator_list[0].lineno if getattr(n, "decorator_list", None) else n.lineno
-        for ln in lines[s - 1:n.end_lineno]:
+        s0 = n.decorator_list[0].lineno if getattr(n, "decorator_list", None) else n.lineno
+        for ln in lines[s0 - 1:n.end_lineno]:
             out.append(indent + ln if ln.strip() else "")
     out.extend(lines[header_end:fn.end_lineno])
     source = "\n".join(out) + "\n"
     new_tree, err = parse(source, filename)
     if err:
         return {"error": "the converted source does not parse: %s (line %d)" % (err["message"], err.get("line", 0))}
+    try:
+        compile(new_tree, filename, "exec")  # what parses may still not compile; compiling runs nothing
+    except (SyntaxError, ValueError) as e:
+        return {"error": "the converted source does not compile: %s" % e}
     return {"source": source, "conversions": conversions, "defs": defs, "calls": called_names(new_tree)}
 
 

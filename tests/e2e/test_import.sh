@@ -21,6 +21,23 @@ mkdir full && echo x >full/file
 expect_rc 2 skl import cap-options "$MEM" full
 contains "$ERR" "exists and is not an empty directory"
 [ ! -e lib ] || fail "a failed import created lib/"
+expect_rc 2 skl import cap-options "$MEM" "$MEM/inside"
+contains "$ERR" "is inside the memory folder"
+[ ! -e "$MEM/inside" ] || fail "a refused import wrote into the memory"
+
+# A symbolic link in the memory is never followed: a code.py pointing at a file outside it is
+# unreadable (its contents go nowhere), a linked skill_library refuses the import.
+LINKED="$SANDBOX/linked"
+/usr/bin/python3 "$SKL_SOURCE_DIR/tests/support/make_cap_memory.py" "$LINKED" || fail "the generator failed"
+printf 'def stack_blocks(top, bottom):\n    """SECRET-TEXT"""\n    return 1\n' >"$SANDBOX/secret.py"
+ln -sf "$SANDBOX/secret.py" "$LINKED/skill_library/skills/stack_blocks/code.py"
+expect_ok skl import cap-options "$LINKED/" --json   # a trailing slash: the default DIR is linked-skl
+[ -d linked-skl ] || fail "the default DIR is not linked-skl"
+contains "$(jq_ 'print([x["detail"] for x in d["defects"] if x["where"] == "skill stack_blocks"])')" "it is a symbolic link"
+git -C linked-skl log -p --all >"$SANDBOX/linked.log"; ! grep -q SECRET-TEXT "$SANDBOX/linked.log" "$SANDBOX"/linked-skl/skills/* || fail "a linked file's contents were imported"
+mv "$LINKED/skill_library" "$SANDBOX/real_library" && ln -s "$SANDBOX/real_library" "$LINKED/skill_library"
+expect_rc 2 skl import cap-options "$LINKED" linked2
+contains "$ERR" "is a symbolic link: refused"
 
 expect_ok skl import cap-options "$MEM" lib --json
 REPORT=$OUT
@@ -34,9 +51,11 @@ equals "$(jq_ 'print({s["name"]: s["versions"] for s in d["skills"]}["stack_bloc
 kinds() { jq_ "print(sorted(set(x['kind'] for x in d['defects'])))"; }
 equals "$(kinds)" "['missing-skill', 'no-final', 'stale-initial', 'truncated-final', 'unreadable', 'zone-size']" "defect kinds"
 contains "$(jq_ 'print([x["detail"] for x in d["defects"] if x["kind"] == "missing-skill"])')" "calls old_sweep, defined nowhere"
-refused=$(jq_ 'print(sum(1 for x in d["defects"] if x["kind"] == "unreadable" and "refused" in x["detail"]))')
+refused=$(jq_ 'print(sum(1 for x in d["defects"] if x["kind"] == "unreadable" and "which a cap_options memory does not hold" in x["detail"]))')
 equals "$refused" "4" "the four code-running pickles (os.system, eval, nested, the skill) refused"
-contains "$(jq_ 'print([x["detail"] for x in d["defects"] if x["kind"] == "unreadable"])')" "more memory than allowed"
+contains "$(jq_ 'print([x["detail"] for x in d["defects"] if x["kind"] == "unreadable"])')" "an ndarray of more than"
+equals "$(jq_ 'print(sum(1 for x in d["defects"] if "a numpy dtype with fields or a subarray: refused" in x["detail"]))')" "2" \
+  "the numpy-state pickles refused"
 contains "$(jq_ 'print([x["detail"] for x in d["defects"] if x["kind"] == "unreadable"])')" "truncated"
 
 cd lib

@@ -196,6 +196,69 @@ TEST(Runtime, ParsingHelpers) {
   EXPECT_EQ(calls->at("calls"), format::Json::array({"g", "h", "k"}));  // not Base, not a parenthesis
 }
 
+// skl import cap-options' conversion of a skill file into one function (docs/IMPORT.md): what
+// keeps its meaning moves, what would change is refused with its line.
+TEST(Runtime, CapConvertMovesOnlyWhatKeepsItsMeaning) {
+  auto& rt = shared_runtime();
+  auto ok = rt.parse("cap_convert",
+                     "\"\"\"Builds a tower.\"\"\"\nfrom utils.core_primitives import *\nimport numpy as np\nLEVEL = 0.04\n\n"
+                     "def _above(p, n):\n    return p + n * LEVEL\n\nif __name__ == '__main__':\n    build(1)\n\n"
+                     "def build(blocks):\n    return _above(np.float64(blocks), 1)\n",
+                     "build");
+  ASSERT_TRUE(ok);
+  ASSERT_FALSE(ok->contains("error")) << ok->dump();
+  EXPECT_EQ(ok->at("source"),
+            "def build(blocks):\n    \"\"\"Builds a tower.\"\"\"\n    import numpy as np\n    LEVEL = 0.04\n"
+            "    def _above(p, n):\n        return p + n * LEVEL\n    return _above(np.float64(blocks), 1)\n");
+  EXPECT_EQ(ok->at("defs"), format::Json::array({"_above"}));
+  std::string conv = ok->at("conversions").dump();
+  EXPECT_NE(conv.find("dropped the 'if __name__"), std::string::npos) << conv;
+  struct Case {
+    const char* code;
+    const char* error;  // "" : converted
+  };
+  for (const Case& c : std::initializer_list<Case>{
+           {"_cache = {}\ndef f():\n    return _cache\n", "line 1: module state"},
+           {"def f(a):\n    return a\nf(2)\n", "line 3: a top-level expression"},
+           {"size = 0.04\ndef f(size):\n    return size\n", "'size' is both module-level and local"},
+           {"L = 1\ndef h():\n    return L\ndef f():\n    M = 2\n    return h()\n", ""},
+           {"L = 1\ndef h():\n    return M\ndef f():\n    M = 2\n    return h()\n", "'h' reads 'M', which f() binds"},
+           {"SP = 0.05\ndef f(s=SP):\n    return s\n", "used by the def line"},
+           {"C = 0\ndef f():\n    global C\n    C += 1\n", "'global'"},
+           {"N = 1; M = 2\ndef f():\n    return N\n", "two statements share a line"},
+           {"def f():\n    return 1\ndef f():\n    return 2\n", "'f' is defined twice"},
+           {"X = b'''a\nb'''\ndef f():\n    return X\n", "spanning lines"},
+       }) {
+    auto r = rt.parse("cap_convert", c.code, "f");
+    ASSERT_TRUE(r);
+    if (std::string(c.error).empty()) {
+      EXPECT_FALSE(r->contains("error")) << c.code << " -> " << r->dump();
+      continue;
+    }
+    ASSERT_TRUE(r->contains("error")) << c.code << " -> " << r->dump();
+    std::string e = r->at("error");
+    EXPECT_NE(e.find(c.error), std::string::npos) << c.code << " -> " << e;
+  }
+}
+
+// The cap_options pickle reader runs confined and refuses what is not cap_options' data.
+TEST(Runtime, UnpickleRefusesGlobalsAndBadInput) {
+  auto& rt = shared_runtime();
+  // pickle.dumps(os.system reduced with ("true",), protocol 4)
+  const std::string os_system(
+      "\x80\x04\x95\x1f\x00\x00\x00\x00\x00\x00\x00\x8c\x05posix\x94\x8c\x06system\x94\x93\x94\x8c\x04true\x94\x85\x94R\x94.",
+      42);
+  auto r = rt.unpickle("example", os_system);
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().kind, ErrorKind::invalid);
+  EXPECT_NE(r.error().message.find("posix.system"), std::string::npos) << r.error().message;
+  r = rt.unpickle("example", "not a pickle");
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.error().kind, ErrorKind::invalid);
+  r = rt.unpickle("movie", "x");
+  ASSERT_FALSE(r);
+}
+
 TEST(Runtime, ResultsFromTheChildAreValidated) {
   format::Scene s = two_blocks();
   format::Json good = {{"messages", format::Json::array()}, {"output", ""}, {"sim_time", 1.0},

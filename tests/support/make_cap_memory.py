@@ -360,6 +360,40 @@ class ExampleWithEvil:
         return (TaskExample, (uuid.uuid4(), Evil(), "say('hi')\n", None, None, None))
 
 
+class _DTypeWithSubarray:
+    """A 'V8' dtype whose BUILD state claims a (3,) float64 subarray: 24 bytes read from 8."""
+
+
+class _DTypeWithObjects:
+    """A 'V8' dtype whose BUILD state holds an object field over raw bytes (flags 0)."""
+
+
+class _RawArray:
+    def __init__(self, dtype, data):
+        self.dtype, self.data = dtype, data
+
+
+class NumpyStatePickler(pickle.Pickler):
+    """Pickles whose numpy state would make numpy read or dereference memory it does not own."""
+
+    def reducer_override(self, obj):
+        if isinstance(obj, _DTypeWithSubarray):
+            return (np.dtype, ("V8", False, True), (3, "|", (np.dtype("<f8"), (3,)), None, None, 8, 1, 0))
+        if isinstance(obj, _DTypeWithObjects):
+            return (np.dtype, ("V8", False, True), (3, "|", None, ("a",), {"a": (np.dtype("O"), 0)}, 8, 1, 0))
+        if isinstance(obj, _RawArray):
+            return (np.ndarray, ((len(obj.data) // 8,), obj.dtype, obj.data))
+        return NotImplemented
+
+
+def numpy_state_pickle(dtype, data):
+    objs = [(TaskObject("block", None, 5, "rigid", (0.04, 0.04, 0.04)),
+             Pose(_RawArray(dtype, data), Rotation.identity()))]
+    f = __import__("io").BytesIO()
+    NumpyStatePickler(f, protocol=4).dump(TaskExample(uuid.uuid4(), "t", "say('x')\n", config(objs), None, None))
+    return f.getvalue()
+
+
 def hostile_pickles():
     """name -> bytes: pickles an attacker could put in a memory."""
     out = {
@@ -369,6 +403,10 @@ def hostile_pickles():
         # numpy.ndarray((2**34,), float64): 128 GB, far beyond the reader's memory limit.
         "memory-bomb": pickle.dumps(Bomb(), protocol=4),
         "truncated": pickle.dumps(TaskExample(uuid.uuid4(), "t", "c", None, None, None), protocol=4)[:40],
+        # Only allowed globals (records, numpy.dtype, numpy.ndarray), with states that would make
+        # numpy leak heap pointers or dereference 0x4141414141414141.
+        "dtype-subarray": numpy_state_pickle(_DTypeWithSubarray(), b"\0" * 8),
+        "dtype-objects": numpy_state_pickle(_DTypeWithObjects(), b"A" * 24),
         "not-a-pickle": b"this is not a pickle at all\n",
     }
     return out
