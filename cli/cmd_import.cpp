@@ -14,7 +14,7 @@ namespace skl::cli {
 namespace {
 
 struct ImportOptions {
-  std::string memory, dir;
+  std::string memory, dir, branch;
   bool json = false, test = false;
 };
 
@@ -55,6 +55,7 @@ Result<std::vector<TaskVerdict>> test_import(const engine::CapImportReport& rep)
   };
   note("running every task with the library's current skills…");
   engine::TestOptions now;
+  now.rev = "refs/heads/" + rep.branch;  // the import's branch (main of a new repository)
   now.progress = progress;
   SKL_TRY(engine::TestRun current, engine::run_tests(repo, now));
   std::map<std::string, const engine::TaskResult*> by_id;
@@ -109,7 +110,16 @@ int run_import_cap(const ImportOptions& o) {
   engine::CapImportOptions io;
   io.memory_dir = at_dir(o.memory);
   std::string dir = o.dir;
-  if (dir.empty()) {
+  if (!o.branch.empty()) {
+    // Into the repository we are in, on a new branch.
+    if (!dir.empty())
+      return report(Error::invalid("--branch imports into the current repository: give no DIR",
+                                   "run it inside the repository, or drop --branch to create DIR"));
+    auto here = open_repo();
+    if (!here) return report(here.error());
+    io.branch = o.branch;
+    dir = here->workdir();
+  } else if (dir.empty()) {
     // Default: <memory folder's name>-skl beside the current directory's files, as git clone does.
     std::error_code ec;
     std::string base = fs::weakly_canonical(fs::absolute(io.memory_dir, ec), ec).filename().string();
@@ -148,8 +158,8 @@ int run_import_cap(const ImportOptions& o) {
     return not_reproduced > 0 ? 1 : 0;
   }
   std::string t = "Imported " + std::to_string(rep->skills.size()) + " skills and " + std::to_string(rep->tasks) +
-                  " tasks (" + std::to_string(rep->examples) + " examples) into " + rep->repo_dir + " in " +
-                  std::to_string(rep->commits) + " commits\n";
+                  " tasks (" + std::to_string(rep->examples) + " examples) into " + rep->repo_dir +
+                  (o.branch.empty() ? "" : " on branch " + o.branch) + " in " + std::to_string(rep->commits) + " commits\n";
   for (const auto& s : rep->skills) {
     t += "  " + s.name + ": " + std::to_string(s.versions) + (s.versions == 1 ? " version, " : " versions, ") +
          std::to_string(s.tasks) + (s.tasks == 1 ? " task" : " tasks") + "\n";
@@ -188,7 +198,9 @@ int run_import_cap(const ImportOptions& o) {
       }
     }
   }
-  t += "next: cd " + rep->repo_dir + " && skl log && skl test\n";
+  t += rep->branch == "main" || o.branch.empty() ? "next: cd " + rep->repo_dir + " && skl log && skl test\n"
+                                                 : "next: skl switch " + rep->branch + " && skl log && skl test, or skl merge " +
+                                                       rep->branch + "\n";
   out(t);
   if (test_error) return report(*test_error);
   return not_reproduced > 0 ? 1 : 0;
@@ -204,6 +216,9 @@ void setup_import(CLI::App& app) {
                           run_import_cap);
   cap->add_option("MEMORY_DIR", o->memory, "The memory folder (holding skill_library/ and example_library/)")->required();
   cap->add_option("DIR", o->dir, "The repository to create (default: <memory folder's name>-skl)");
+  cap->add_option("--branch", o->branch,
+                  "Import into the current repository instead, on this new branch (HEAD stays where it is)")
+      ->type_name("NAME");
   cap->add_flag("--json", o->json, "Print the import report as JSON");
   cap->add_flag("--test", o->test,
                 "Then run every task with the skill versions it was recorded with and with the current ones, "

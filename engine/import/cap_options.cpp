@@ -20,6 +20,7 @@
 #include <cstring>
 
 #include "engine/git.h"
+#include "engine/merge.h"
 #include "engine/repo_impl.h"
 #include "engine/skills.h"
 #include "repo_format/message.h"
@@ -255,12 +256,13 @@ Result<CapImportReport> import_cap_options(const CapImportOptions& opts, runtime
     fs::path target = fs::weakly_canonical(fs::absolute(opts.repo_dir, ec), ec);
     fs::path source = fs::weakly_canonical(fs::absolute(mem, ec), ec);
     auto rel = target.lexically_relative(source);
-    if (!rel.empty() && *rel.begin() != "..")
+    if (opts.branch.empty() && !rel.empty() && *rel.begin() != "..")
       return Error::invalid("'" + opts.repo_dir + "' is inside the memory folder", "give a directory outside it");
-    if (fs::exists(target, ec) && !(fs::is_directory(target, ec) && fs::is_empty(target, ec)))
+    if (opts.branch.empty() && fs::exists(target, ec) && !(fs::is_directory(target, ec) && fs::is_empty(target, ec)))
       return Error::invalid("'" + opts.repo_dir + "' exists and is not an empty directory",
                             "give a new directory for the imported repository");
   }
+  if (!opts.branch.empty()) SKL_TRY_STATUS(check_branch_name(opts.branch));
   CapImportReport rep;
   auto defect = [&](std::string kind, std::string where, std::string detail) {
     rep.defects.push_back({std::move(kind), std::move(where), std::move(detail)});
@@ -509,16 +511,38 @@ Result<CapImportReport> import_cap_options(const CapImportOptions& opts, runtime
       fs::remove_all(target, e2);
     }
   };
-  auto created = Repo::init(opts.repo_dir, ctx);
+  auto created = opts.branch.empty() ? Repo::init(opts.repo_dir, ctx) : Repo::open(opts.repo_dir, ctx);
   if (!created) {
-    remove_target();
+    if (opts.branch.empty()) remove_target();
     return created.error();
   }
   Repo repo = std::move(*created);
   rep.repo_dir = repo.workdir();
   RepoImpl& r = repo.impl();
   std::map<std::string, CapSkillReport> skill_reports;
-  Status written = r.write_op("import", "import cap-options " + opts.memory_dir, [&](Writer& w) -> Status {
+  if (!opts.branch.empty()) rep.branch = opts.branch;
+  Status written = r.write_op("import", "import cap-options " + opts.memory_dir, [&](Writer& head_writer) -> Status {
+    // On a new branch: created at the current commit, the commits go there; HEAD stays.
+    std::optional<Writer> branch_writer;
+    if (!opts.branch.empty()) {
+      const std::string ref = "refs/heads/" + opts.branch;
+      if (r.ref_target(ref))
+        return Error::invalid("a branch named '" + opts.branch + "' already exists", "give another name with --branch");
+      if (!head_writer.tip()) return Error::invalid("the current branch has no commit to start the import from");
+      git::Tree tip = head_writer.tip_tree();
+      TreeSkills there = r.read_skills(tip.get());
+      std::vector<std::string> clash;
+      for (const auto& n : order)
+        if (there.by_name(n)) clash.push_back(n);
+      if (!clash.empty())
+        return Error::invalid("the repository already has skill" + std::string(clash.size() > 1 ? "s " : " ") + join(clash) +
+                                  ", which the memory defines too",
+                              "import into a new repository (skl import cap-options MEMORY_DIR DIR), or rename them "
+                              "first with 'skl mv'");
+      SKL_TRY_STATUS(head_writer.set_ref(ref, head_writer.tip(), std::nullopt, "branch: import cap-options"));
+      branch_writer.emplace(r, ref, head_writer.tip());
+    }
+    Writer& w = branch_writer ? *branch_writer : head_writer;
     std::map<std::string, format::SkillMeta> metas;
     std::set<std::string> meta_written;
     auto meta_of = [&](const std::string& name) -> format::SkillMeta& {
@@ -684,11 +708,11 @@ Result<CapImportReport> import_cap_options(const CapImportOptions& opts, runtime
     return ok();
   });
   if (!written) {
-    remove_target();
+    if (opts.branch.empty()) remove_target();
     return written.error();
   }
-  if (env_error) {
-    remove_target();
+  if (env_error) {  // the runtime failed under a helper during the commits: nothing to trust
+    if (opts.branch.empty()) remove_target();
     return *env_error;
   }
   for (const auto& name : order) rep.skills.push_back(skill_reports[name]);

@@ -63,6 +63,10 @@ format::Json to_json(const CapImportReport& r);
 struct CapImportOptions {
   std::string memory_dir;
   std::string repo_dir;  // created: must not exist, or be an empty directory
+  // Instead of a new repository: the repository at repo_dir, on this new branch from its current
+  // commit (HEAD and the working tree stay where they are). A memory skill whose name the
+  // current commit already has is an error, and nothing is written.
+  std::string branch;
   // Progress (stderr in the CLI): "reading 12/77 examples", ...
   std::function<void(const std::string&)> progress;
 };

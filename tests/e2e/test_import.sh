@@ -128,3 +128,28 @@ equals "$(jq_ 'import collections; print(sorted(collections.Counter(t["cause"] f
 equals "$(jq_ 'print([(t["skill"], t["recorded"], t["current"]) for t in d["test"] if t["cause"].startswith("code drift")])')" \
   "[('make_line', 'PASS', 'ERROR')]" "the drifted example"
 [ ! -e "$MARKER" ] || fail "a hostile pickle ran code: $MARKER exists"
+
+# --branch: into an existing repository on a new branch; HEAD, its branch and the working tree
+# stay; a memory skill the repository already has is an error that writes nothing.
+cd "$SANDBOX"
+new_repo mine
+printf 'def place_near(obj, target):\n    """Put obj near target."""\n    pass\n' >"$SANDBOX/pn.py"
+expect_ok skl propose place_near --header "$SANDBOX/pn.py"
+MAIN=$(git rev-parse main)
+expect_ok skl import cap-options "$MEM" --branch cap/import --json
+equals "$(jq_ 'print(d["branch"], d["tasks"])')" "cap/import 13" "the branch and its tasks"
+equals "$(git rev-parse main)" "$MAIN" "main did not move"
+equals "$(git symbolic-ref --short HEAD)" "main" "HEAD stays on main"
+[ ! -e skills/stack_blocks.py ] || fail "the working tree followed the import's branch"
+equals "$(git rev-list --count main..cap/import)" "$(jq_ 'print(d["commits"])')" "the import's commits are on cap/import only"
+equals "$(git log --oneline cap/import -- skills/stack_blocks.py | wc -l)" "3" "stack_blocks's three versions on the branch"
+expect_rc 2 skl import cap-options "$MEM" --branch cap/import
+contains "$ERR" "a branch named 'cap/import' already exists"
+printf 'def stack_blocks(top, bottom):\n    """Mine."""\n    pass\n' >"$SANDBOX/sb.py"
+expect_ok skl propose stack_blocks --header "$SANDBOX/sb.py"
+snapshot_repo
+expect_rc 2 skl import cap-options "$MEM" --branch cap/again
+contains "$ERR" "already has skill stack_blocks, which the memory defines too"
+same_repo
+expect_rc 2 skl import cap-options "$MEM" lib9 --branch x
+contains "$ERR" "give no DIR"
