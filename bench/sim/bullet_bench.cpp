@@ -42,6 +42,21 @@ std::unique_ptr<btBroadphaseInterface> make_broadphase() {
   return std::make_unique<btAxisSweep3>(lo, hi);
 }
 
+// Adds a rigid body (mass 0: static, or kinematic with a motion state) at X_WB to `world`, owned
+// by `bodies`, with every body's friction and no restitution.
+btRigidBody* add_rigid_body(btDiscreteDynamicsWorld& world, std::vector<std::unique_ptr<btRigidBody>>& bodies,
+                            btCollisionShape* shape, double mass, const btTransform& X, btMotionState* motion) {
+  btVector3 inertia(0, 0, 0);
+  if (mass > 0) shape->calculateLocalInertia(mass, inertia);
+  btRigidBody::btRigidBodyConstructionInfo info(mass, motion, shape, inertia);
+  info.m_startWorldTransform = X;
+  info.m_friction = k_body_friction;
+  info.m_restitution = 0;
+  bodies.push_back(std::make_unique<btRigidBody>(info));
+  world.addRigidBody(bodies.back().get());
+  return bodies.back().get();
+}
+
 class BulletWorld final : public skl_bench::World {
  public:
   explicit BulletWorld(const skl_bench::Scene& scene) {
@@ -131,15 +146,7 @@ class BulletWorld final : public skl_bench::World {
   }
 
   btRigidBody* add_body(btCollisionShape* shape, double mass, const Vec3& p, btMotionState* motion) {
-    btVector3 inertia(0, 0, 0);
-    if (mass > 0) shape->calculateLocalInertia(mass, inertia);
-    btRigidBody::btRigidBodyConstructionInfo info(mass, motion, shape, inertia);
-    info.m_startWorldTransform = btTransform(btQuaternion::getIdentity(), bt(p));
-    info.m_friction = k_body_friction;
-    info.m_restitution = 0;
-    m_bodies.push_back(std::make_unique<btRigidBody>(info));
-    m_world->addRigidBody(m_bodies.back().get());
-    return m_bodies.back().get();
+    return add_rigid_body(*m_world, m_bodies, shape, mass, btTransform(btQuaternion::getIdentity(), bt(p)), motion);
   }
 
   // Contact points of the last step between cube `obj` and the tool (with_tool) or anything but
@@ -261,15 +268,7 @@ class BulletReplay final : public skl_bench::ReplayWorld {
     return btTransform(btQuaternion(l.q.x, l.q.y, l.q.z, l.q.w), bt(l.p));
   }
   btRigidBody* add_body(btCollisionShape* shape, double mass, const btTransform& X, btMotionState* motion) {
-    btVector3 inertia(0, 0, 0);
-    if (mass > 0) shape->calculateLocalInertia(mass, inertia);
-    btRigidBody::btRigidBodyConstructionInfo info(mass, motion, shape, inertia);
-    info.m_startWorldTransform = X;
-    info.m_friction = k_body_friction;
-    info.m_restitution = 0;
-    m_bodies.push_back(std::make_unique<btRigidBody>(info));
-    m_world->addRigidBody(m_bodies.back().get());
-    return m_bodies.back().get();
+    return add_rigid_body(*m_world, m_bodies, shape, mass, X, motion);
   }
 
   bool m_awake;

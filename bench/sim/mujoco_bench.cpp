@@ -61,6 +61,24 @@ mjModel* load_mjcf(const std::string& xml) {
   return m;
 }
 
+// The start of a model: options, sizes, contact defaults, and the table in the world body (left
+// open). Elliptic cones with impratio 10: with the default pyramidal cone the top cube of the
+// tower slides 2.5 mm off B right after release; elliptic/10 keeps it within 1 um at the same cost.
+std::string mjcf_head(const char* model, int nconmax) {
+  using namespace skl_bench;
+  char buf[1024];
+  std::snprintf(buf, sizeof buf,
+                "<mujoco model=\"%s\">\n"
+                "  <option timestep=\"%g\" gravity=\"0 0 %g\" cone=\"elliptic\" impratio=\"10\"/>\n"
+                "  <size nconmax=\"%d\" njmax=\"%d\"/>\n"
+                "  <default><geom friction=\"%g 0.005 0.0001\" solref=\"%g 1\"/></default>\n"
+                "  <worldbody>\n"
+                "    <geom name=\"table\" type=\"plane\" pos=\"%g %g %g\" size=\"%g %g 0.01\"/>\n",
+                model, k_dt, -k_gravity, nconmax, 3 * nconmax + 12, k_friction, k_contact_timeconst, k_table_centre.x,
+                k_table_centre.y, k_table_top_z, k_table_half.x, k_table_half.y);
+  return buf;
+}
+
 std::string make_mjcf(const skl_bench::Scene& scene) {
   using namespace skl_bench;
   std::string x;
@@ -69,20 +87,10 @@ std::string make_mjcf(const skl_bench::Scene& scene) {
     std::snprintf(buf, sizeof buf, fmt, args...);
     x += buf;
   };
-  add("<mujoco model=\"skl_bench\">\n");
-  // Elliptic cones with impratio 10: with the default pyramidal cone the top cube of the tower
-  // slides 2.5 mm off B right after release; elliptic/10 keeps it within 1 um at the same cost.
-  add("  <option timestep=\"%g\" gravity=\"0 0 %g\" cone=\"elliptic\" impratio=\"10\"/>\n", k_dt,
-      -k_gravity);
   // Room for every contact (measured: at most 4 N + 5 contacts, 3 rows each with elliptic cones,
   // plus 6 for the weld), not much more: mjData holds njmax x njmax matrices. advance_to fails
   // if either fills up.
-  const int nconmax = 6 * static_cast<int>(scene.objects.size()) + 40;
-  add("  <size nconmax=\"%d\" njmax=\"%d\"/>\n", nconmax, 3 * nconmax + 12);
-  add("  <default><geom friction=\"%g 0.005 0.0001\" solref=\"%g 1\"/></default>\n", k_friction, k_contact_timeconst);
-  add("  <worldbody>\n");
-  add("    <geom name=\"table\" type=\"plane\" pos=\"%g %g %g\" size=\"%g %g 0.01\"/>\n",
-      k_table_centre.x, k_table_centre.y, k_table_top_z, k_table_half.x, k_table_half.y);
+  x += mjcf_head("skl_bench", 6 * static_cast<int>(scene.objects.size()) + 40);
   add("    <body name=\"tool\" mocap=\"true\" pos=\"%.17g %.17g %.17g\">\n", k_tool_start.x,
       k_tool_start.y, k_tool_start.z);
   add("      <geom name=\"tip\" type=\"box\" pos=\"0 0 %g\" size=\"%g %g %g\" mass=\"0.01\"/>\n",
@@ -217,14 +225,7 @@ std::string make_replay_mjcf(const skl_bench::Recording& rec) {
     std::snprintf(buf, sizeof buf, fmt, args...);
     x += buf;
   };
-  add("<mujoco model=\"skl_bench_replay\">\n");
-  add("  <option timestep=\"%g\" gravity=\"0 0 %g\" cone=\"elliptic\" impratio=\"10\"/>\n", k_dt, -k_gravity);
-  const int nconmax = 6 * rec.objects() + 8 * rec.links() + 40;
-  add("  <size nconmax=\"%d\" njmax=\"%d\"/>\n", nconmax, 3 * nconmax + 12);
-  add("  <default><geom friction=\"%g 0.005 0.0001\" solref=\"%g 1\"/></default>\n", k_friction, k_contact_timeconst);
-  add("  <worldbody>\n");
-  add("    <geom name=\"table\" type=\"plane\" pos=\"%g %g %g\" size=\"%g %g 0.01\"/>\n", k_table_centre.x,
-      k_table_centre.y, k_table_top_z, k_table_half.x, k_table_half.y);
+  x += mjcf_head("skl_bench_replay", 6 * rec.objects() + 8 * rec.links() + 40);
   for (int k = 0; k < rec.links(); ++k) {
     const LinkPose& l = rec.frames[0].links[static_cast<size_t>(k)];
     add("    <body name=\"link%d\" mocap=\"true\" pos=\"%.17g %.17g %.17g\" quat=\"%.17g %.17g %.17g %.17g\">"

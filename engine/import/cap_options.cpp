@@ -277,21 +277,32 @@ Result<CapImportReport> import_cap_options(const CapImportOptions& opts, runtime
     std::sort(out.begin(), out.end());
     return out;
   };
+  // DIR/<kind>.pkl read in the sandbox: the reader's data, or nullopt after filing the defect;
+  // an Error only when the runtime or its sandbox failed (the import stops).
+  auto read_pickle = [&](const fs::path& dir, const std::string& kind, const std::string& where) -> Result<std::optional<Json>> {
+    auto pkl = read_file(dir / (kind + ".pkl"));
+    if (!pkl) {
+      defect("unreadable", where, pkl.error().message);
+      return std::optional<Json>();
+    }
+    auto j = rt.unpickle(kind, *pkl);
+    if (!j) {
+      if (j.error().kind != ErrorKind::invalid) return j.error();
+      defect("unreadable", where, kind + ".pkl: " + j.error().message);
+      return std::optional<Json>();
+    }
+    return std::optional<Json>(std::move(*j));
+  };
   std::map<std::string, CapSkill> skills;
   for (const fs::path& d : sorted_dirs(skills_dir)) {
     const std::string dir_name = d.filename().string(), where = "skill " + dir_name;
-    auto pkl = read_file(d / "skill.pkl");
     auto code = read_file(d / "code.py");
-    if (!pkl || !code) {
-      defect("unreadable", where, !pkl ? pkl.error().message : code.error().message);
+    if (!code) {
+      defect("unreadable", where, code.error().message);
       continue;
     }
-    auto j = rt.unpickle("skill", *pkl);
-    if (!j) {
-      if (j.error().kind != ErrorKind::invalid) return j.error();
-      defect("unreadable", where, "skill.pkl: " + j.error().message);
-      continue;
-    }
+    SKL_TRY(std::optional<Json> j, read_pickle(d, "skill", where));
+    if (!j) continue;
     CapSkill s;
     s.name = str_at(*j, "name");
     s.code = *code;
@@ -316,17 +327,8 @@ Result<CapImportReport> import_cap_options(const CapImportOptions& opts, runtime
     if (++done % 10 == 0 || done == static_cast<int>(example_dirs.size()))
       progress("reading examples " + std::to_string(done) + "/" + std::to_string(example_dirs.size()));
     const std::string where = "example " + d.filename().string();
-    auto pkl = read_file(d / "example.pkl");
-    if (!pkl) {
-      defect("unreadable", where, pkl.error().message);
-      continue;
-    }
-    auto j = rt.unpickle("example", *pkl);
-    if (!j) {
-      if (j.error().kind != ErrorKind::invalid) return j.error();
-      defect("unreadable", where, "example.pkl: " + j.error().message);
-      continue;
-    }
+    SKL_TRY(std::optional<Json> j, read_pickle(d, "example", where));
+    if (!j) continue;
     CapExample e;
     e.uuid = str_at(*j, "id");
     e.task = str_at(*j, "task");
