@@ -15,17 +15,22 @@ namespace {
 
 struct ImportOptions {
   std::string memory, dir, branch;
-  bool json = false, test = false;
+  bool json = false, test = false, repair_stale = false;
 };
 
 // --test: every imported task run with the skill versions it was recorded with (at the commit
 // that added it: does it reproduce its recorded scene?) and with the library's current versions
-// (does it still pass?), each classified by cause.
+// (does it still pass?), each classified by cause; and with its recorded versions under
+// physical inertia, to list the examples whose outcome depends on the physics they recorded.
 struct TaskVerdict {
   const engine::CapImportReport::Task* task;
   std::string recorded, current;  // PASS, FAIL, ERROR, SKIP, FLAKY
   std::string cause, detail;
   double worst_mm = 0;
+  // The recorded versions again with --physics physical (each object a uniform solid instead of
+  // cap_options' 1 kg m^2): whether the outcome depends on the recorded inertia.
+  std::string physical;
+  double physical_worst_mm = 0;
 };
 
 std::string first_line(const std::string& s) { return s.substr(0, s.find('\n')); }
@@ -60,7 +65,7 @@ Result<std::vector<TaskVerdict>> test_import(const engine::CapImportReport& rep)
   SKL_TRY(engine::TestRun current, engine::run_tests(repo, now));
   std::map<std::string, const engine::TaskResult*> by_id;
   for (const auto& r : current.results) by_id[r.task_id] = &r;
-  note("running every task with the skill versions it was recorded with…");
+  note("running every task with the skill versions it was recorded with, with the recorded and with physical inertia…");
   std::vector<TaskVerdict> out;
   int n = 0;
   for (const auto& t : rep.task_list) {
@@ -70,7 +75,13 @@ Result<std::vector<TaskVerdict>> test_import(const engine::CapImportReport& rep)
     o.rev = t.commit;
     o.task = t.id;
     SKL_TRY(engine::TestRun then, engine::run_tests(repo, o));
-    TaskVerdict v{&t, "", "", "", "", 0};
+    o.physical = true;
+    SKL_TRY(engine::TestRun physical, engine::run_tests(repo, o));
+    TaskVerdict v{&t, "", "", "", "", 0, "SKIP", 0};
+    if (!physical.results.empty()) {
+      v.physical = engine::to_string(physical.results[0].outcome);
+      v.physical_worst_mm = worst_error_mm(physical.results[0]);
+    }
     const engine::TaskResult* rec = then.results.empty() ? nullptr : &then.results[0];
     const engine::TaskResult* cur = by_id.count(t.id) ? by_id[t.id] : nullptr;
     v.recorded = rec ? std::string(engine::to_string(rec->outcome)) : "SKIP";
@@ -126,6 +137,7 @@ int run_import_cap(const ImportOptions& o) {
     dir = (base.empty() ? std::string("memory") : base) + "-skl";
   }
   io.repo_dir = at_dir(dir);
+  io.repair_stale = o.repair_stale;
   io.progress = [&](const std::string& m) {
     if (!o.json) note(m);
   };
@@ -150,7 +162,8 @@ int run_import_cap(const ImportOptions& o) {
       for (const auto& v : verdicts)
         tests.push_back({{"task", v.task->id}, {"example", v.task->example}, {"skill", v.task->skill},
                          {"commit", v.task->commit}, {"recorded", v.recorded}, {"current", v.current},
-                         {"cause", v.cause}, {"detail", v.detail}, {"largest_error_mm", v.worst_mm}});
+                         {"cause", v.cause}, {"detail", v.detail}, {"largest_error_mm", v.worst_mm},
+                         {"physical", v.physical}, {"physical_largest_error_mm", v.physical_worst_mm}});
       j["test"] = tests;
     }
     out_json(j);
@@ -177,12 +190,16 @@ int run_import_cap(const ImportOptions& o) {
   if (!rep->defects.empty()) {
     std::map<std::string, std::vector<const engine::CapDefect*>> by_kind;
     for (const auto& d : rep->defects) by_kind[d.kind].push_back(&d);
-    t += "data defects (reported, not repaired; " + std::to_string(rep->known_bad) +
-         " tasks are marked KNOWN-BAD, which the accept gate does not count):\n";
+    t += "data defects (reported" + std::string(o.repair_stale ? "; stale initial scenes repaired" : ", not repaired") + "; " +
+         std::to_string(rep->known_bad) + " tasks are marked KNOWN-BAD, which the accept gate does not count):\n";
     for (const auto& [kind, list] : by_kind) {
       t += "  " + kind + " (" + std::to_string(list.size()) + "):\n";
       for (const auto* d : list) t += "    " + d->where + ": " + d->detail + "\n";
     }
+  }
+  if (!rep->repaired.empty()) {
+    t += "repaired (--repair-stale; the task's provenance says so):\n";
+    for (const auto& r : rep->repaired) t += "  " + r + "\n";
   }
   if (o.test) {
     std::map<std::string, std::vector<const TaskVerdict*>> by_cause;
@@ -197,6 +214,19 @@ int run_import_cap(const ImportOptions& o) {
              v->task->example.substr(0, 8) + err + (v->detail.empty() ? "" : "\n        " + v->detail) + "\n";
       }
     }
+    std::vector<const TaskVerdict*> differ;
+    for (const auto& v : verdicts)
+      if (v.physical != v.recorded) differ.push_back(&v);
+    t += "physics: " + std::to_string(differ.size()) + " of " + std::to_string(verdicts.size()) +
+         " tasks end otherwise with physical inertia than with the recorded 1 kg m^2 (skills as recorded)" +
+         (differ.empty() ? "\n" : ":\n");
+    for (const auto* v : differ) {
+      char err[48] = "";
+      if (v->physical_worst_mm > 0) std::snprintf(err, sizeof err, ", largest object error %.1f mm", v->physical_worst_mm);
+      t += "    " + v->recorded + " -> " + v->physical + "  " + v->task->skill + "  " + v->task->id + "  example " +
+           v->task->example.substr(0, 8) + err + "\n";
+    }
+    if (!differ.empty()) t += "  (replay them so: skl test --physics physical --task ID)\n";
   }
   t += rep->branch == "main" || o.branch.empty() ? "next: cd " + rep->repo_dir + " && skl log && skl test\n"
                                                  : "next: skl switch " + rep->branch + " && skl log && skl test, or skl merge " +
@@ -219,6 +249,9 @@ void setup_import(CLI::App& app) {
   cap->add_option("--branch", o->branch,
                   "Import into the current repository instead, on this new branch (HEAD stays where it is)")
       ->type_name("NAME");
+  cap->add_flag("--repair-stale", o->repair_stale,
+                "Repair stale initial scenes: objects the example's code does not touch start where its recording ends "
+                "(one rollout each; marked in the task's provenance)");
   cap->add_flag("--json", o->json, "Print the import report as JSON");
   cap->add_flag("--test", o->test,
                 "Then run every task with the skill versions it was recorded with and with the current ones, "

@@ -20,7 +20,7 @@ namespace fs = std::filesystem;
 
 struct TestCliOptions {
   std::vector<std::string> skills;
-  std::string changed, task, junit, shard, jitter;
+  std::string changed, task, junit, shard, jitter, physics = "recorded";
   int trials = 1, jobs = 0;
   double time_limit = 120;
   bool no_cache = false, json = false, tap = false, record = false;
@@ -204,6 +204,10 @@ int run_test(const TestCliOptions& c) {
   o.jobs = c.jobs;
   o.use_cache = !c.no_cache;
   o.time_limit_sec = c.time_limit;
+  o.physical = c.physics == "physical";
+  if (o.physical && c.record)
+    return report(Error::invalid("--record keeps the results of the scenes as recorded, not of --physics physical",
+                                 "drop --record, or --physics physical"));
   if (!c.shard.empty()) {
     auto s = parse_shard(c.shard);
     if (!s) return report(s.error());
@@ -229,6 +233,7 @@ int run_test(const TestCliOptions& c) {
   if (tty && !c.json) std::fprintf(stderr, "\r\033[K");
   if (!run) return report(run.error());
   print_warnings(*repo);
+  if (o.physical && !c.json) note("physics: physical (each object's recorded inertia left out: a uniform solid's)");
   if (c.record) {
     if (auto st = engine::record_results(*repo, *run); !st) return report(st.error());
     note("recorded the results as a note on " + short_oid(run->commit) + " (refs/notes/skl-tests)");
@@ -294,6 +299,11 @@ void setup_test(CLI::App& app) {
   cmd->add_option("--time-limit", o->time_limit, "Wall-clock limit of each rollout in seconds (default: 120)")
       ->type_name("SEC")
       ->check(CLI::PositiveNumber);
+  cmd->add_option("--physics", o->physics,
+                  "recorded: objects' mass, friction and inertia as the scenes store them (default); physical: "
+                  "recorded inertias left out, each object a uniform solid (imported scenes: docs/IMPORT.md)")
+      ->type_name("recorded|physical")
+      ->check(CLI::IsMember({"recorded", "physical"}));
   auto* json = cmd->add_flag("--json", o->json, "Print every result with diagnostics, final poses and timings as JSON");
   auto* tap = cmd->add_flag("--tap", o->tap, "Print the results as TAP version 13");
   json->excludes(tap);

@@ -286,7 +286,8 @@ Json to_json(const TestRun& run) {
           {"jobs", run.jobs},
           {"wall_ms", run.wall_ms},
           {"runtime_start_ms", run.runtime_start_ms},
-          {"scope_skills", run.scope_skills}};
+          {"scope_skills", run.scope_skills},
+          {"physics", run.physical ? "physical" : "recorded"}};
 }
 
 Result<TestRun> run_tests(Repo& repo, const TestOptions& o) {
@@ -316,6 +317,12 @@ Result<TestRun> run_tests(Repo& repo, const TestOptions& o) {
   // The skill a task belongs to, by id at the skills' revision (a rename keeps the id).
   for (auto& t : tasks)
     if (const SkillFile* f = skills.by_id(t.task.skill_id)) t.skill_name = f->meta.name;
+  // Physical physics is the task without its recorded inertias: the cache key then names the
+  // rollout that runs, and a task that records none is the same task under both.
+  run.physical = o.physical;
+  if (o.physical)
+    for (auto& t : tasks)
+      for (auto& obj : t.task.scene.objects) obj.inertia.reset();
 
   // ---- scope ----
   std::vector<const TaskEntry*> scope;

@@ -36,6 +36,10 @@ struct TestOptions {
   bool use_cache = true;
   int shard_index = 1, shard_count = 1;  // run only the tasks of shard I of N (1-based)
   double time_limit_sec = 120;      // per rollout
+  // --physics physical: each object's recorded inertia is left out (that of a uniform solid of its
+  // mass and shape instead); recorded (false): the scene's values, as stored. Only imported scenes
+  // record an inertia (cap_options' 1 kg m^2 blocks, docs/IMPORT.md); for others both are the same.
+  bool physical = false;
   std::string artifacts_dir;        // pictures of failing tasks go to DIR/<task-id>/ (empty: none)
   // Called after each task finishes (from the calling thread): done, total, cached so far.
   std::function<void(int done, int total, int cached, const std::string& last)> progress;
@@ -77,6 +81,7 @@ struct TestRun {
   double wall_ms = 0;
   double runtime_start_ms = 0;      // starting skl-runtime (interpreter, numpy, scipy), once per run
   std::vector<std::string> scope_skills;  // the skills whose tasks are in scope, sorted
+  bool physical = false;            // TestOptions::physical
   // Counts of the results not marked known-bad; known_bad() counts those.
   int passed() const, failed() const, flaky() const, skipped() const, errors() const, known_bad() const;
 };

@@ -72,12 +72,13 @@ Json scene_object_to_json(const SceneObject& o) {
             {"category", o.category}};
   if (o.mass) j["mass"] = *o.mass;
   if (o.friction) j["friction"] = *o.friction;
+  if (o.inertia) j["inertia"] = *o.inertia;
   return j;
 }
 
 SceneObject scene_object_from_json(const Json& j, const std::string& path) {
   Fields f(j, path);
-  f.only({"id", "type", "color", "size", "position", "quaternion", "category", "mass", "friction"});
+  f.only({"id", "type", "color", "size", "position", "quaternion", "category", "mass", "friction", "inertia"});
   SceneObject o;
   o.id = f.str("id");
   if (o.id.empty()) fail_at(f.sub("id"), "must not be empty");
@@ -109,6 +110,17 @@ SceneObject scene_object_from_json(const Json& j, const std::string& path) {
   if (f.has("friction")) {
     o.friction = f.num("friction");
     if (!(*o.friction >= 0)) fail_at(f.sub("friction"), "must not be negative");
+  }
+  if (f.has("inertia")) {
+    const auto I = vec3_at(f.raw("inertia"), f.sub("inertia"), true);
+    for (size_t i = 0; i < 3; ++i)
+      if (!(I[i] <= 1e6)) fail_at(f.sub("inertia") + "[" + std::to_string(i) + "]", "must be at most 1e6 kg m^2");
+    // A rigid body's principal moments obey the triangle inequality (each at most the sum of the
+    // other two); a record that breaks it describes no body.
+    for (size_t i = 0; i < 3; ++i)
+      if (I[i] > (I[(i + 1) % 3] + I[(i + 2) % 3]) * (1 + 1e-9))
+        fail_at(f.sub("inertia"), "is no rigid body's: each moment must be at most the sum of the other two");
+    o.inertia = I;
   }
   return o;
 }

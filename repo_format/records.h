@@ -64,6 +64,9 @@ struct SceneObject {
   std::array<double, 4> quaternion{0, 0, 0, 1};  // x y z w (scipy order), R_WO
   std::optional<double> mass;                   // kg
   std::optional<double> friction;
+  // Principal moments of inertia about the centre, in the object frame (kg m^2); none: those of
+  // a uniform solid of its mass and shape. Imported scenes keep their simulator's values here.
+  std::optional<std::array<double, 3>> inertia;
   std::string category = "rigid";  // rigid | fixed
 };
 

@@ -76,8 +76,9 @@ Island::Island(const std::vector<IslandBody>& in, ForceField& field, double step
   Force::UniformGravity(m.forces, m.matter, Vec3(0, 0, -9.81));
   for (const IslandBody& b : in) {
     Vec3 h(b.size[0] / 2, b.size[1] / 2, b.size[2] / 2);
-    MassProperties mp = !b.cylinder ? MassProperties(b.mass, Vec3(0), UnitInertia::brick(h))
-                                    : MassProperties(b.mass, Vec3(0), UnitInertia::cylinderAlongZ(h[0], h[2]));
+    MassProperties mp = b.inertia[0] > 0 ? MassProperties(b.mass, Vec3(0), Inertia(Vec3(b.inertia[0], b.inertia[1], b.inertia[2])))
+                        : !b.cylinder    ? MassProperties(b.mass, Vec3(0), UnitInertia::brick(h))
+                                         : MassProperties(b.mass, Vec3(0), UnitInertia::cylinderAlongZ(h[0], h[2]));
     m.bodies.emplace_back(m.matter.Ground(), Transform(), Body::Rigid(mp), Transform());
   }
   Force::Custom(m.forces, new FieldForce(field, m.bodies, m.scratch));

@@ -70,6 +70,7 @@ struct World::Impl {
   // Per object (scene order).
   std::vector<Shape> shapes;
   std::vector<double> masses, frictions;
+  std::vector<std::array<double, 3>> inertias;  // zeros: a uniform solid's
   std::vector<bool> zone, rigid;
   std::vector<Pose> X;          // X_WB now
   std::vector<Vec3> v, w;       // velocities (zero while asleep)
@@ -316,7 +317,7 @@ struct World::Impl {
       island_bodies.clear();
       for (int i : island_idx)
         island_bodies.push_back({shapes[i].kind == ShapeKind::cylinder, shapes[i].size.array(), masses[i], frictions[i],
-                                 X[i].p.array(), X[i].q.array(), v[i].array(), w[i].array()});
+                                 inertias[i], X[i].p.array(), X[i].q.array(), v[i].array(), w[i].array()});
       sync_contact_bodies();
       contact.set_dynamic(island_idx);
       if (!island_idx.empty()) {
@@ -701,11 +702,18 @@ Result<World> World::create(const format::Scene& scene, const Settings& settings
     if (o.mass && !(*o.mass > 0)) return Error{ErrorKind::invalid, where + ": mass must be > 0", ""};
     if (o.friction && !(*o.friction >= 0 && *o.friction <= 2))
       return Error{ErrorKind::invalid, where + ": friction must be within [0, 2]", ""};
+    if (o.inertia) {
+      const auto& I = *o.inertia;
+      for (size_t k = 0; k < 3; ++k)
+        if (!(I[k] > 0 && I[k] <= 1e6 && I[k] <= (I[(k + 1) % 3] + I[(k + 2) % 3]) * (1 + 1e-9)))
+          return Error{ErrorKind::invalid, where + ": inertia must be three principal moments in (0, 1e6] kg m^2, each at most the sum of the other two", ""};
+    }
     m.ids.push_back(o.id);
     m.shapes.push_back({o.type == "cylinder" ? ShapeKind::cylinder : ShapeKind::box, Vec3(o.size)});
     double volume_ratio = o.size[0] * o.size[1] * o.size[2] / (0.04 * 0.04 * 0.04);
     m.masses.push_back(o.mass ? *o.mass : k_default_block_mass * std::clamp(volume_ratio, 0.05, 20.0));
     m.frictions.push_back(o.friction ? *o.friction : k_default_friction);
+    m.inertias.push_back(o.inertia ? *o.inertia : std::array<double, 3>{});
     m.zone.push_back(o.type == "zone");
     m.rigid.push_back(o.type != "zone" && o.category == "rigid");
     m.X.push_back({Vec3(o.position), normalized(q)});

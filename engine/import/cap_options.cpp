@@ -2,6 +2,7 @@
 #include "engine/import/cap_options.h"
 
 #include <algorithm>
+#include <array>
 #include <cctype>
 #include <cmath>
 #include <optional>
@@ -43,6 +44,10 @@ const std::set<std::string> k_namespace = {
 
 constexpr size_t k_max_file = 64u << 20;
 constexpr double k_moved_m = 0.01;  // an object counts as moved beyond this x-y distance
+// cap_options' pybullet objects: 0.1 kg, 1 kg m^2 about every axis (so its blocks barely tip),
+// friction 1.0 (shared/CAP-OPTIONS-NOTES.md).
+constexpr double k_cap_mass = 0.1, k_cap_friction = 1.0;
+constexpr std::array<double, 3> k_cap_inertia{1, 1, 1};
 
 // A file of the memory: a regular file, never through a symbolic link (a memory is untrusted: a
 // link could read anything the user can, or a /proc file that never ends), at most 64 MB whatever
@@ -186,6 +191,9 @@ format::SceneObject scene_object(const Json& o, std::vector<std::string>& notes)
   so.size = {size[0], size[1], size[2]};
   so.position = {pos[0], pos[1], pos[2]};
   so.quaternion = {q[0] / n, q[1] / n, q[2] / n, q[3] / n};
+  // The dynamics cap_options' pybullet scenes were recorded with (its records carry none): the
+  // same for every block and cylinder. `skl test --physics physical` leaves the inertia out.
+  if (so.type != "zone") so.mass = k_cap_mass, so.friction = k_cap_friction, so.inertia = k_cap_inertia;
   return so;
 }
 
@@ -233,8 +241,46 @@ Json to_json(const CapImportReport& r) {
   for (const auto& d : r.defects) defects.push_back({{"kind", d.kind}, {"where", d.where}, {"detail", d.detail}});
   return {{"repository", r.repo_dir}, {"branch", r.branch}, {"commits", r.commits}, {"skills", skills},
           {"primitives", r.primitives}, {"recovered", r.recovered}, {"examples", r.examples}, {"tasks", r.tasks}, {"known_bad", r.known_bad},
-          {"defects", defects}};
+          {"defects", defects}, {"repaired", r.repaired}};
 }
+
+namespace {
+
+// --repair-stale (CapImportOptions::repair_stale): the ids of the objects put where the recording
+// ends, those that moved listed in `moved`; an error when the rollout could not run.
+Result<std::vector<std::string>> repair_stale(format::Task& t, const std::vector<std::string>& moved_fixed,
+                                              const std::map<std::string, std::string>& sources, runtime::Runtime& rt) {
+  const format::Scene& final_scene = *t.final_scene;
+  auto at_final = [&](format::SceneObject& o) {
+    const format::SceneObject* f = by_id(final_scene, o.id);
+    if (!f) return false;
+    bool moved = std::hypot(f->position[0] - o.position[0], f->position[1] - o.position[1]) > 1e-3 ||
+                 std::abs(f->position[2] - o.position[2]) > 1e-3;
+    o.position = f->position, o.quaternion = f->quaternion;
+    return moved;
+  };
+  format::Scene scene = t.scene;
+  std::vector<std::string> moved;
+  for (auto& o : scene.objects)
+    if (std::find(moved_fixed.begin(), moved_fixed.end(), o.id) != moved_fixed.end() && at_final(o)) moved.push_back(o.id);
+  // What the code touches, from this scene: what it grasped, and what moved while it ran.
+  runtime::RolloutRequest rq;
+  rq.scene = scene;
+  rq.task = {"", format::task_path(t.id), t.code};
+  for (const auto& [name, src] : sources) rq.skills.push_back({name, format::skill_source_path(name), src});
+  SKL_TRY(runtime::RolloutResult res, rt.run(rq));
+  std::set<std::string> touched(res.grasped.begin(), res.grasped.end());
+  for (const auto& o : scene.objects)
+    if (const format::SceneObject* f = by_id(res.final_scene, o.id);
+        !f || std::hypot(f->position[0] - o.position[0], f->position[1] - o.position[1]) > k_moved_m)
+      touched.insert(o.id);
+  for (auto& o : scene.objects)
+    if (o.category == "rigid" && !touched.count(o.id) && at_final(o)) moved.push_back(o.id);
+  t.scene = std::move(scene);
+  return moved;
+}
+
+}  // namespace
 
 Result<CapImportReport> import_cap_options(const CapImportOptions& opts, runtime::Runtime& rt, const OpContext& ctx) {
   auto progress = [&](const std::string& m) {
@@ -655,9 +701,27 @@ Result<CapImportReport> import_cap_options(const CapImportOptions& opts, runtime
           // Code cannot move a fixed object: one that moved means the initial scene was captured
           // before a re-randomised retry. (Which rigid objects the code touched only a rollout tells.)
           if (!moved_fixed.empty()) {
-            bad.push_back("stale initial scene");
-            defect("stale-initial", where, "fixed object" + std::string(moved_fixed.size() > 1 ? "s " : " ") +
-                                               join(moved_fixed) + " moved between the initial and the final scene");
+            std::string what = "fixed object" + std::string(moved_fixed.size() > 1 ? "s " : " ") + join(moved_fixed) +
+                               " moved between the initial and the final scene";
+            std::string fixed;  // why it stays known-bad, or what the repair did
+            if (opts.repair_stale) {
+              std::map<std::string, std::string> sources = committed;
+              sources[name] = version;
+              for (auto it = sources.begin(); it != sources.end();) it = it->second.empty() ? sources.erase(it) : std::next(it);
+              progress("repairing the stale initial scene of example " + eid);
+              if (auto moved = repair_stale(t, moved_fixed, sources, rt)) {
+                fixed = (moved->size() == 1 ? "object " : "objects ") + join(*moved) +
+                        (moved->size() == 1 ? " starts" : " start") + " where the recording ends";
+                t.provenance["repaired"] = "stale initial scene (--repair-stale): " + fixed;
+                rep.repaired.push_back(where + ": " + fixed);
+                what += "; repaired: " + fixed;
+              } else {
+                what += "; not repaired: " + moved.error().message;
+                fixed.clear();
+              }
+            }
+            if (fixed.empty()) bad.push_back("stale initial scene");
+            defect("stale-initial", where, what);
           }
         }
         std::vector<std::string> nowhere;

@@ -5,7 +5,7 @@
 // (skl_parsing.cap_convert); each example becomes a task; each skill's versions are the
 // `skill_code` of its examples in learning order, one `import` commit per example, ending with its
 // current code.py. What is wrong in the data is reported and marked on the task (known_bad),
-// never repaired.
+// and repaired only on request (--repair-stale: stale initial scenes), marked in provenance.
 #pragma once
 
 #include <functional>
@@ -49,6 +49,8 @@ struct CapImportReport {
   // the repository the memory folder lies in: "name: from git commit X, deleted in Y". They are
   // imported before their callers and deleted in the last commits.
   std::vector<std::string> recovered;
+  // --repair-stale: "example <uuid>: objects a, b start where the recording ends".
+  std::vector<std::string> repaired;
   int examples = 0, tasks = 0, known_bad = 0;
   std::vector<CapDefect> defects;
   // Every imported task: the commit that added it (with the skill version it was recorded with).
@@ -67,6 +69,12 @@ struct CapImportOptions {
   // commit (HEAD and the working tree stay where they are). A memory skill whose name the
   // current commit already has is an error, and nothing is written.
   std::string branch;
+  // A stale initial scene (a fixed object moved between the initial and the final scene: captured
+  // before a re-randomised retry) is repaired: the example is rolled out once from its initial
+  // scene with the moved fixed objects where the recording ends, and every object its code did
+  // not touch (grasp or move) starts where the recording ends too. Marked in the task's
+  // provenance ("repaired"); the task is then not known-bad for it.
+  bool repair_stale = false;
   // Progress (stderr in the CLI): "reading 12/77 examples", ...
   std::function<void(const std::string&)> progress;
 };

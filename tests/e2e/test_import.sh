@@ -43,8 +43,8 @@ expect_ok skl import cap-options "$MEM" lib --json
 REPORT=$OUT
 [ ! -e "$MARKER" ] || fail "a hostile pickle ran code: $MARKER exists"
 equals "$(jq_ 'print(sorted(s["name"] for s in d["skills"]))')" \
-  "['build_tower', 'col_of', 'inspect_scene', 'make_line', 'place_in_zone', 'row_of', 'stack_blocks']" "imported skills"
-equals "$(jq_ 'print(d["primitives"], d["tasks"], d["known_bad"])')" "['put_first_on_second'] 13 4" "primitives, tasks, known-bad"
+  "['build_tower', 'col_of', 'inspect_scene', 'make_line', 'place_in_zone', 'put_on_ledge', 'row_of', 'stack_blocks']" "imported skills"
+equals "$(jq_ 'print(d["primitives"], d["tasks"], d["known_bad"])')" "['put_first_on_second'] 14 4" "primitives, tasks, known-bad"
 equals "$(jq_ 'print({s["name"]: s["versions"] for s in d["skills"]}["stack_blocks"], {s["name"]: s["versions"] for s in d["skills"]}["make_line"])')" \
   "3 2" "versions rebuilt from the examples' skill_code and code.py"
 # Every defect kind, with the example it is in.
@@ -80,7 +80,7 @@ contains "$OUT" "Skl-Event: import"
 # skl test: the old make_line example fails on the new signature; KNOWN-BAD tasks are shown and
 # not counted.
 expect_rc 1 skl test
-contains "$OUT" "8 passed, 1 failed, 4 known-bad (not counted)"
+contains "$OUT" "9 passed, 1 failed, 4 known-bad (not counted)"
 contains "$OUT" "missing 1 required positional argument: 'axis'"
 contains "$OUT" "KNOWN-BAD: stale initial scene (not counted)"
 contains "$OUT" "KNOWN-BAD: truncated final scene (not counted)"
@@ -124,10 +124,49 @@ contains "$OUT" "$(git rev-parse HEAD) is the first commit where task $SWEEP fai
 cd "$SANDBOX"
 expect_rc 1 skl import cap-options "$MEM" lib3 --test --json
 equals "$(jq_ 'import collections; print(sorted(collections.Counter(t["cause"] for t in d["test"]).items()))')" \
-  "[('code drift since it was recorded', 1), ('known-bad data', 4), ('reproduces', 8)]" "causes"
+  "[('code drift since it was recorded', 1), ('known-bad data', 4), ('reproduces', 9)]" "causes"
 equals "$(jq_ 'print([(t["skill"], t["recorded"], t["current"]) for t in d["test"] if t["cause"].startswith("code drift")])')" \
   "[('make_line', 'PASS', 'ERROR')]" "the drifted example"
 [ ! -e "$MARKER" ] || fail "a hostile pickle ran code: $MARKER exists"
+# The physics the scenes were recorded with: every block and cylinder carries cap_options' 0.1 kg,
+# friction 1.0 and 1 kg m^2; the ledge example reproduces with them and not with physical inertia.
+equals "$(jq_ 'print([(t["skill"], t["recorded"], t["physical"]) for t in d["test"] if t["physical"] != t["recorded"]])')" \
+  "[('put_on_ledge', 'PASS', 'FAIL')]" "the one example whose outcome depends on the recorded inertia"
+LEDGE=$(jq_ 'print([t["task"] for t in d["test"] if t["skill"] == "put_on_ledge"][0])')
+/usr/bin/python3 - "lib3/tasks/$LEDGE.json" <<'PY' || fail "the imported scene lacks cap_options' physics"
+import json, sys
+t = json.load(open(sys.argv[1]))
+objs = t["scene"]["objects"] + t["final_scene"]["objects"]
+assert objs and all(o["mass"] == 0.1 and o["friction"] == 1.0 and o["inertia"] == [1, 1, 1] for o in objs), objs
+PY
+expect_rc 1 skl import cap-options "$MEM" lib4 --test
+contains "$OUT" "physics: 1 of 14 tasks end otherwise with physical inertia"
+contains "$OUT" "PASS -> FAIL  put_on_ledge  tk-"
+cd lib3
+expect_ok skl test --task "$LEDGE"
+expect_rc 1 skl test --task "$LEDGE" --physics physical
+contains "$ERR" "physics: physical"
+expect_rc 1 skl test --task "$LEDGE" --physics physical --json
+equals "$(jq_ 'print(d["physics"], d["tasks"][0]["result"])')" "physical FAIL" "physical inertia in the JSON result"
+expect_rc 2 skl test --physics pybullet
+contains "$ERR" "--physics"
+snapshot_repo
+expect_rc 2 skl test --physics physical --record
+contains "$ERR" "--record keeps the results of the scenes as recorded"
+same_repo
+cd "$SANDBOX"
+
+# --repair-stale: the stale example's untouched objects start where its recording ends, which its
+# provenance says; it is no longer KNOWN-BAD and reproduces. Without the flag nothing is repaired.
+expect_rc 1 skl import cap-options "$MEM" lib5 --repair-stale --test --json
+equals "$(jq_ 'print(d["known_bad"], len(d["repaired"]))')" "3 1" "one stale scene repaired, three tasks still known-bad"
+contains "$(jq_ 'print(d["repaired"][0])')" "objects 8, 6, 7 start where the recording ends"
+STALE=$(jq_ 'print([t["task"] for t in d["test"] if t["example"] == "'"$(jq_ 'print(d["repaired"][0].split()[1].rstrip(":"))')"'"][0])')
+equals "$(jq_ 'print([(t["recorded"], t["cause"]) for t in d["test"] if t["task"] == "'"$STALE"'"])')" "[('PASS', 'reproduces')]" \
+  "the repaired stale example reproduces"
+contains "$(cat "lib5/tasks/$STALE.json")" '"repaired": "stale initial scene (--repair-stale): objects 8, 6, 7 start where the recording ends"'
+not_contains "$(cat "lib5/tasks/$STALE.json")" "known_bad"
+not_contains "$(cat lib3/tasks/*.json)" '"repaired"'
 
 # --branch: into an existing repository on a new branch; HEAD, its branch and the working tree
 # stay; a memory skill the repository already has is an error that writes nothing.
@@ -137,7 +176,7 @@ printf 'def place_near(obj, target):\n    """Put obj near target."""\n    pass\n
 expect_ok skl propose place_near --header "$SANDBOX/pn.py"
 MAIN=$(git rev-parse main)
 expect_ok skl import cap-options "$MEM" --branch cap/import --json
-equals "$(jq_ 'print(d["branch"], d["tasks"])')" "cap/import 13" "the branch and its tasks"
+equals "$(jq_ 'print(d["branch"], d["tasks"])')" "cap/import 14" "the branch and its tasks"
 equals "$(git rev-parse main)" "$MAIN" "main did not move"
 equals "$(git symbolic-ref --short HEAD)" "main" "HEAD stays on main"
 [ ! -e skills/stack_blocks.py ] || fail "the working tree followed the import's branch"

@@ -102,6 +102,30 @@ TEST(Scene, RoundTripKeepsEveryField) {
   EXPECT_EQ(canonical(to_json(*back)), canonical(j));
 }
 
+// inertia: optional (a scene without it keeps its bytes), three principal moments, each > 0 and
+// at most the sum of the other two (else no rigid body has them).
+TEST(Scene, InertiaIsOptionalAndARigidBodys) {
+  Scene s = two_blocks();
+  EXPECT_FALSE(to_json(s).at("objects")[0].contains("inertia"));
+  s.objects[0].inertia = std::array<double, 3>{1, 1, 1};
+  Json j = to_json(s);
+  EXPECT_EQ(j.at("objects")[0].at("inertia"), Json({1, 1, 1}));
+  auto back = scene_from_json(Json::parse(canonical(j)), "s.json");
+  ASSERT_TRUE(back) << back.error().message;
+  EXPECT_EQ(back->objects[0].inertia, (std::array<double, 3>{1, 1, 1}));
+  EXPECT_FALSE(back->objects[1].inertia.has_value());
+  EXPECT_EQ(canonical(to_json(*back)), canonical(j));
+  j.at("objects")[0]["inertia"] = {1, 0, 1};
+  EXPECT_EQ(error_of(scene_from_json(j, "s.json")), "s.json: $.objects[0].inertia[1]: must be greater than 0");
+  j.at("objects")[0]["inertia"] = {1, 1, 2.5};
+  EXPECT_EQ(error_of(scene_from_json(j, "s.json")),
+            "s.json: $.objects[0].inertia: is no rigid body's: each moment must be at most the sum of the other two");
+  j.at("objects")[0]["inertia"] = {1, 1};
+  EXPECT_EQ(error_of(scene_from_json(j, "s.json")), "s.json: $.objects[0].inertia: expected 3 numbers, got 2");
+  j.at("objects")[0]["inertia"] = {2e6, 2e6, 2e6};
+  EXPECT_EQ(error_of(scene_from_json(j, "s.json")), "s.json: $.objects[0].inertia[0]: must be at most 1e6 kg m^2");
+}
+
 TEST(Scene, DefaultsForOptionalFields) {
   Json j = {{"format_version", 1},
             {"objects", {{{"id", "a"}, {"type", "cylinder"}, {"size", {0.02, 0.02, 0.05}}, {"position", {0.5, 0, 0.025}}}}}};

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <functional>
+#include <optional>
 #include <string>
 
 #include "sim/world.h"
@@ -142,6 +143,57 @@ TEST(Physics, AnOverhangingBlockToplesAtTheStaticsAnswerWithin1mm) {
     EXPECT_LT(tilt_deg(stands.poses[1]), 1.0) << size << " m block fell with its centre 1 mm inside the edge";
     EXPECT_GT(tilt_deg(falls.poses[1]), 30.0) << size << " m block stood with its centre 1 mm beyond the edge";
   }
+}
+
+// ---- recorded inertia (format: SceneObject::inertia) ------------------------------------------
+
+// cap_options' pybullet scenes gave every block 1 kg m^2 per axis: such a block barely turns in
+// the seconds of a rollout, so one overhanging its support by 10 mm beyond its centre of mass
+// stays up, where a physical block of the same mass topples.
+TEST(Physics, ARecordedInertiaOf1KgM2KeepsAnOverhangingBlockUp) {
+  auto scene = [](std::optional<std::array<double, 3>> inertia) {
+    format::Scene s;
+    s.objects = {block("base", 0.50, 0.0), block("top", 0.53, 0.0, {0.04, 0.04, 0.04}, 0, k_table_top_z + 0.04)};
+    for (auto& o : s.objects) o.mass = 0.1, o.friction = 1.0, o.inertia = inertia;
+    return s;
+  };
+  auto script = [](World& w) { return w.simulate_for(1.0); };
+  Outcome physical = both(scene(std::nullopt), script), recorded = both(scene(std::array<double, 3>{1, 1, 1}), script);
+  EXPECT_GT(tilt_deg(physical.poses[1]), 30.0) << "a physical block with its centre 10 mm beyond the edge stood";
+  // It does turn, as the torque says: m g d / I = 0.0098 rad/s^2 about the edge, about 4.5 degrees
+  // in the 1 s simulated and the up to 3 s of settling after it (the block is never at rest).
+  EXPECT_GT(tilt_deg(recorded.poses[1]), 0.5) << "a block of 1 kg m^2 did not turn at all";
+  EXPECT_LT(tilt_deg(recorded.poses[1]), 8.0) << "a block of 1 kg m^2 turned as a physical one";
+  EXPECT_LT(moved(recorded, scene(std::nullopt), 1), 5e-3);
+}
+
+// The record's inertia is the principal moments in kg m^2 (not per unit mass): a block given its
+// own solid inertia explicitly ends where the block without one does.
+TEST(Physics, AnExplicitSolidInertiaEndsAsTheDefaultOne) {
+  auto scene = [](bool explicit_inertia) {
+    format::Scene s;
+    const double m = 0.1, a = 0.04, b = 0.04, c = 0.12;  // a tall block, off balance on a smaller one
+    s.objects = {block("base", 0.50, 0.0, {0.03, 0.03, 0.03}), block("top", 0.525, 0.0, {a, b, c}, rad(20), k_table_top_z + 0.03)};
+    s.objects[1].mass = m;
+    if (explicit_inertia) s.objects[1].inertia = std::array<double, 3>{m * (b * b + c * c) / 12, m * (a * a + c * c) / 12, m * (a * a + b * b) / 12};
+    return s;
+  };
+  auto script = [](World& w) { return w.simulate_for(1.0); };
+  Outcome implicit = run(scene(false), script, true), explicit_ = run(scene(true), script, true);
+  ASSERT_EQ(implicit.poses.size(), 2u);
+  ASSERT_EQ(explicit_.poses.size(), 2u);
+  EXPECT_GT(tilt_deg(implicit.poses[1]), 30.0) << "the scenario should topple, or it shows nothing";
+  EXPECT_LT(norm(implicit.poses[1].p - explicit_.poses[1].p), 1e-4);
+  EXPECT_LT(deg(quat_angle(implicit.poses[1].q, explicit_.poses[1].q)), 0.1);
+}
+
+TEST(Physics, AnInertiaNoRigidBodyHasIsRefused) {
+  format::Scene s;
+  s.objects = {block("b", 0.5, 0.0)};
+  s.objects[0].inertia = std::array<double, 3>{1, 1, 3};
+  auto w = World::create(s);
+  ASSERT_FALSE(w);
+  EXPECT_NE(w.error().message.find("inertia"), std::string::npos) << w.error().message;
 }
 
 TEST(Physics, ABlockOnATurnedBaseHoldsWhatItsFootprintHolds) {

@@ -16,6 +16,7 @@ What the memory holds (docs/IMPORT.md lists what the import makes of each):
   build_tower      a module docstring, a helper function and a module constant
   row_of           several defs (col_of beside it, also called by an example)
   inspect_scene    an example that calls every primitive of the API
+  put_on_ledge     an example that reproduces only with cap_options' recorded 1 kg m^2 inertia
   put_first_on_second   a core primitive (is_core_primitive), which maps to skl's primitive
 and examples with each data defect: colours None, a zone size as a 6-tuple, a call of a skill the
 memory no longer defines (old_sweep), a stale initial scene, a final scene missing an object the
@@ -172,6 +173,12 @@ def place_in_zone(obj, zone):
     target = get_object_pose(zone)
     target.position = Point3D(target.position.x, target.position.y, float(np.float64(0.0)))
     put_first_on_second(get_object_pose(obj), target)
+'''
+LEDGE_CODE = '''def put_on_ledge(top, bottom, overhang):
+    """Put block top on block bottom, shifted overhang metres along x: a ledge."""
+    place = get_object_pose(bottom)
+    place.position = Point3D(place.position.x + overhang, place.position.y, place.position.z)
+    put_first_on_second(get_object_pose(top), place)
 '''
 TOWER_CODE = '''"""Stacks blocks into a tower, the first at the bottom."""
 from utils.core_primitives import *
@@ -496,6 +503,12 @@ def main():
     example("deleted1", "sweep the blocks aside",
             "objs = get_objects()\nold_sweep(objs)\nstack_blocks(objs[0], objs[1])\n",
             [d1, d2], [moved(d1, 0.60, -0.20, level=1), d2], STACK_V2)
+    # Recorded physics: in cap_options (1 kg m^2 blocks) a block 3 cm off a 4 cm one stays up; a
+    # physical block, its centre 1 cm beyond the edge, topples (skl test --physics physical).
+    l1, l2 = block(5, 0.40, -0.20, "red"), block(6, 0.55, 0.10, "blue")
+    example("ledge1", "put the red block on the blue one as a ledge",
+            "objs = get_objects()\nput_on_ledge(objs[0], objs[1], 0.03)\n",
+            [l1, l2], [moved(l1, 0.58, 0.10, level=1), l2], LEDGE_CODE)
     # The whole API.
     i1, i2 = block(5, 0.45, 0.0, "yellow"), cylinder(6, 0.60, 0.25, "green")
     example("inspect1", "report the scene", "inspect_scene()\n", [i1, i2], [i1, i2], INSPECT_CODE)
@@ -511,6 +524,7 @@ def main():
     write_skill(root, "row_of", ROW_CODE, [ids["row1"]])
     write_skill(root, "col_of", ROW_CODE, [ids["col1"]])
     write_skill(root, "inspect_scene", INSPECT_CODE, [ids["inspect1"]])
+    write_skill(root, "put_on_ledge", LEDGE_CODE, [ids["ledge1"]])
     write_skill(root, "put_first_on_second", CORE_PUT, [], core=True)
 
     if args.git:
