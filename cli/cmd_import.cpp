@@ -255,7 +255,7 @@ void setup_import(CLI::App& app) {
   cap->add_flag("--json", o->json, "Print the import report as JSON");
   cap->add_flag("--test", o->test,
                 "Then run every task with the skill versions it was recorded with and with the current ones, "
-                "and classify each by cause");
+                "classify each by cause, and list those whose outcome differs under --physics physical");
 }
 
 }  // namespace skl::cli

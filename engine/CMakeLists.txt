@@ -1,7 +1,7 @@
 add_library(skl_engine STATIC
   git.cpp lock.cpp repo.cpp oplog.cpp workdir.cpp index.cpp skills.cpp merge.cpp status.cpp history.cpp fsck.cpp
   remote.cpp retrieval.cpp llm.cpp tasks.cpp testing.cpp oracle.cpp teach.cpp tree_check.cpp
-  import/cap_options.cpp)
+  files.cpp import/cap_options.cpp)
 target_include_directories(skl_engine PUBLIC ${PROJECT_SOURCE_DIR})
 # The LLM client: libcurl for HTTP.
 pkg_check_modules(CURL REQUIRED IMPORTED_TARGET libcurl)

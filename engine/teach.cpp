@@ -929,39 +929,40 @@ Result<CommitResult> abandon(Repo& repo, const std::string& note) {
   return out;
 }
 
-Result<RunResult> run_instruction(Repo& repo, TeachContext& ctx, const std::string& instruction, const format::Scene& scene,
-                                  std::uint64_t seed, const std::string& hint_text, const SceneSetup* setup) {
+Result<ActorAnswer> actor_code(Repo* library, const std::string& branch, TeachContext& ctx, const std::string& instruction,
+                               const format::Scene& scene, const std::string& hint_text) {
   if (instruction.find_first_not_of(" \t\n") == std::string::npos) return Error::invalid("an instruction is needed");
-  RunResult out;
-  out.instruction = instruction;
-  out.hint = hint_text;
-  out.scene = scene;
-  out.seed = seed;
-  SKL_TRY(std::string tip, resolve_commit(repo, ""));
-  SKL_TRY(auto sources, skill_sources(repo, tip));
-  RetrievalQuery q;
-  q.text = instruction;
-  q.hint = hint_text;
-  q.k = 5;
-  SKL_TRY(RetrievalResult found, search(repo, q));
-  // The retrieved skills, and the skills those call (the code may need them too).
-  std::vector<std::string> offered;
-  for (const auto& h : found.skills) offered.push_back(h.text);
-  std::sort(offered.begin(), offered.end());
+  ActorAnswer out;
   std::vector<std::string> texts;
-  for (const auto& src : sources)
-    if (std::find(offered.begin(), offered.end(), src.name) != offered.end()) texts.push_back(src.source);
-  out.skills_offered = offered;
-  SKL_TRY(auto tasks, list_tasks(repo, tip));
-  std::vector<std::pair<double, prompts::Example>> hits;
-  for (const auto& h : found.tasks)
-    for (const auto& t : tasks)
-      if (t.task.id == h.id) hits.push_back({h.score, {t.task.instruction, t.task.code}});
-  std::stable_sort(hits.begin(), hits.end(), [](const auto& a, const auto& b) {
-    return a.first != b.first ? a.first > b.first : a.second.instruction < b.second.instruction;
-  });
   std::vector<prompts::Example> ex;
-  for (size_t i = 0; i < hits.size() && i < 3; ++i) ex.push_back(hits[i].second);
+  if (library) {
+    Repo& repo = *library;
+    SKL_TRY(out.commit, resolve_commit(repo, branch.empty() ? "" : "refs/heads/" + branch));
+    SKL_TRY(auto sources, skill_sources(repo, out.commit));
+    RetrievalQuery q;
+    q.text = instruction;
+    q.hint = hint_text;
+    q.k = 5;
+    SKL_TRY(RetrievalResult found, search(repo, q, std::nullopt, branch));
+    // The retrieved skills, and the skills those call (the code may need them too).
+    std::vector<std::string> offered;
+    for (const auto& h : found.skills) offered.push_back(h.text);
+    std::sort(offered.begin(), offered.end());
+    for (const auto& src : sources) {
+      if (std::find(offered.begin(), offered.end(), src.name) != offered.end()) texts.push_back(src.source);
+      out.skills.push_back(src);
+    }
+    out.skills_offered = offered;
+    SKL_TRY(auto tasks, list_tasks(repo, out.commit));
+    std::vector<std::pair<double, prompts::Example>> hits;
+    for (const auto& h : found.tasks)
+      for (const auto& t : tasks)
+        if (t.task.id == h.id) hits.push_back({h.score, {t.task.instruction, t.task.code}});
+    std::stable_sort(hits.begin(), hits.end(), [](const auto& a, const auto& b) {
+      return a.first != b.first ? a.first > b.first : a.second.instruction < b.second.instruction;
+    });
+    for (size_t i = 0; i < hits.size() && i < 3; ++i) ex.push_back(hits[i].second);
+  }
   SKL_TRY(prompts::RenderedPrompt p,
           prompts::render("actor", {{"skills", prompts::join_sources(texts)}, {"examples", prompts::format_examples(ex)},
                                     {"scene", scene_text(scene)}, {"hint", hint_text}, {"instruction", instruction}}));
@@ -969,16 +970,33 @@ Result<RunResult> run_instruction(Repo& repo, TeachContext& ctx, const std::stri
   out.code = g.candidates.front().task_code.empty() ? g.candidates.front().skill_source : g.candidates.front().task_code;
   out.model = g.model;
   out.prompt_sha = g.prompt_sha;
+  out.family_sha = p.family_sha256;
   out.transcript = g.transcript;
+  return out;
+}
+
+Result<RunResult> run_instruction(Repo& repo, TeachContext& ctx, const std::string& instruction, const format::Scene& scene,
+                                  std::uint64_t seed, const std::string& hint_text, const SceneSetup* setup) {
+  RunResult out;
+  out.instruction = instruction;
+  out.hint = hint_text;
+  out.scene = scene;
+  out.seed = seed;
+  SKL_TRY(ActorAnswer a, actor_code(&repo, "", ctx, instruction, scene, hint_text));
+  out.skills_offered = a.skills_offered;
+  out.code = a.code;
+  out.model = a.model;
+  out.prompt_sha = a.prompt_sha;
+  out.transcript = a.transcript;
   if (setup) out.transcript["task_setup"] = setup->transcript;
   for (const auto& c : called_names(out.code))
-    for (const auto& src : sources)
+    for (const auto& src : a.skills)
       if (src.name == c && std::find(out.skills_called.begin(), out.skills_called.end(), c) == out.skills_called.end())
         out.skills_called.push_back(c);
   runtime::RolloutRequest rq;
   rq.scene = scene;
   rq.task = {"", "task.py", out.code};
-  for (const auto& src : sources) rq.skills.push_back({src.name, format::skill_source_path(src.name), src.source});
+  for (const auto& src : a.skills) rq.skills.push_back({src.name, format::skill_source_path(src.name), src.source});
   rq.seed = seed;
   rq.trajectory = !ctx.pictures_dir.empty();
   if (ctx.progress) ctx.progress("rolling out…");

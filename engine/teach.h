@@ -150,6 +150,19 @@ Result<CommitResult> save_scene(Repo& repo, const std::string& name, const forma
 // skl run: the library used without learning. Retrieves examples and skills for the instruction,
 // asks for flat task code (the actor prompt, one re-ask), rolls it out. Nothing is committed;
 // save_run records a good result as an accepted task of the first skill the code calls.
+// The actor's task code for an instruction on a scene (SPEC §3: the prompt `skl run` uses), with
+// the skills and examples retrieved from `library` at the tip of `branch` (empty: the current
+// branch), or primitives only when `library` is null. One LLM call and at most one re-ask.
+struct ActorAnswer {
+  std::string code, model, prompt_sha, family_sha;  // prompt_sha: of the rendered prompt; family: of the templates
+  std::string commit;                                // the library's commit (empty without one)
+  std::vector<std::string> skills_offered;
+  std::vector<SkillSource> skills;                   // every skill of the library, for the rollout
+  format::Json transcript;                           // rendered prompt, answers, re-asks, call records
+};
+Result<ActorAnswer> actor_code(Repo* library, const std::string& branch, TeachContext& ctx, const std::string& instruction,
+                               const format::Scene& scene, const std::string& hint = "");
+
 struct RunResult {
   std::string instruction, hint, code, model, prompt_sha;
   format::Scene scene;

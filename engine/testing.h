@@ -37,8 +37,8 @@ struct TestOptions {
   int shard_index = 1, shard_count = 1;  // run only the tasks of shard I of N (1-based)
   double time_limit_sec = 120;      // per rollout
   // --physics physical: each object's recorded inertia is left out (that of a uniform solid of its
-  // mass and shape instead); recorded (false): the scene's values, as stored. Only imported scenes
-  // record an inertia (cap_options' 1 kg m^2 blocks, docs/IMPORT.md); for others both are the same.
+  // mass and shape instead); recorded (false): the scene's values, as stored. Only skl import writes
+  // an inertia (cap_options' 1 kg m^2 blocks, docs/IMPORT.md); without one both are the same.
   bool physical = false;
   std::string artifacts_dir;        // pictures of failing tasks go to DIR/<task-id>/ (empty: none)
   // Called after each task finishes (from the calling thread): done, total, cached so far.

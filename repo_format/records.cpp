@@ -112,15 +112,16 @@ SceneObject scene_object_from_json(const Json& j, const std::string& path) {
     if (!(*o.friction >= 0)) fail_at(f.sub("friction"), "must not be negative");
   }
   if (f.has("inertia")) {
-    const auto I = vec3_at(f.raw("inertia"), f.sub("inertia"), true);
+    if (o.type == "zone") fail_at(f.sub("inertia"), "a zone is not simulated: it has no inertia");
+    const auto moments = vec3_at(f.raw("inertia"), f.sub("inertia"), true);
     for (size_t i = 0; i < 3; ++i)
-      if (!(I[i] <= 1e6)) fail_at(f.sub("inertia") + "[" + std::to_string(i) + "]", "must be at most 1e6 kg m^2");
+      if (!(moments[i] <= 1e6)) fail_at(f.sub("inertia") + "[" + std::to_string(i) + "]", "must be at most 1e6 kg m^2");
     // A rigid body's principal moments obey the triangle inequality (each at most the sum of the
     // other two); a record that breaks it describes no body.
     for (size_t i = 0; i < 3; ++i)
-      if (I[i] > (I[(i + 1) % 3] + I[(i + 2) % 3]) * (1 + 1e-9))
+      if (moments[i] > (moments[(i + 1) % 3] + moments[(i + 2) % 3]) * (1 + 1e-9))
         fail_at(f.sub("inertia"), "is no rigid body's: each moment must be at most the sum of the other two");
-    o.inertia = I;
+    o.inertia = moments;
   }
   return o;
 }

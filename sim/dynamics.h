@@ -16,12 +16,12 @@ struct IslandBody {
   std::array<double, 3> size{};    // full extents in the body frame (cylinder: diameter, -, height)
   double mass = 0;                 // kg
   double friction = 0;             // static coefficient; dynamic = 5/7 of it
-  // Principal moments of inertia about the centre, body frame (kg m^2); all 0: those of a
-  // uniform solid of `mass` and the shape.
-  std::array<double, 3> inertia{};
   std::array<double, 3> p{};       // centre in W
   std::array<double, 4> q{0, 0, 0, 1};  // R_WB, x y z w
   std::array<double, 3> v{}, w{};  // linear velocity of the centre, angular velocity, in W
+  // Principal moments of inertia about the centre, body frame (kg m^2); all 0: those of a
+  // uniform solid of `mass` and the shape.
+  std::array<double, 3> inertia{};
 };
 
 // Forces on the island's bodies other than gravity.

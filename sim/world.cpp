@@ -317,7 +317,7 @@ struct World::Impl {
       island_bodies.clear();
       for (int i : island_idx)
         island_bodies.push_back({shapes[i].kind == ShapeKind::cylinder, shapes[i].size.array(), masses[i], frictions[i],
-                                 inertias[i], X[i].p.array(), X[i].q.array(), v[i].array(), w[i].array()});
+                                 X[i].p.array(), X[i].q.array(), v[i].array(), w[i].array(), inertias[i]});
       sync_contact_bodies();
       contact.set_dynamic(island_idx);
       if (!island_idx.empty()) {
@@ -703,9 +703,9 @@ Result<World> World::create(const format::Scene& scene, const Settings& settings
     if (o.friction && !(*o.friction >= 0 && *o.friction <= 2))
       return Error{ErrorKind::invalid, where + ": friction must be within [0, 2]", ""};
     if (o.inertia) {
-      const auto& I = *o.inertia;
+      const auto& mo = *o.inertia;
       for (size_t k = 0; k < 3; ++k)
-        if (!(I[k] > 0 && I[k] <= 1e6 && I[k] <= (I[(k + 1) % 3] + I[(k + 2) % 3]) * (1 + 1e-9)))
+        if (!(mo[k] > 0 && mo[k] <= 1e6 && mo[k] <= (mo[(k + 1) % 3] + mo[(k + 2) % 3]) * (1 + 1e-9)))
           return Error{ErrorKind::invalid, where + ": inertia must be three principal moments in (0, 1e6] kg m^2, each at most the sum of the other two", ""};
     }
     m.ids.push_back(o.id);
@@ -713,6 +713,22 @@ Result<World> World::create(const format::Scene& scene, const Settings& settings
     double volume_ratio = o.size[0] * o.size[1] * o.size[2] / (0.04 * 0.04 * 0.04);
     m.masses.push_back(o.mass ? *o.mass : k_default_block_mass * std::clamp(volume_ratio, 0.05, 20.0));
     m.frictions.push_back(o.friction ? *o.friction : k_default_friction);
+    if (o.inertia) {
+      // Contact stiffness follows the mass (sim/contact.h), so a body that turns much more easily
+      // than a solid of its mass and shape would turn unstably at the fixed step: refused.
+      const double m0 = m.masses.back();
+      const Vec3 e(o.size);
+      const double solid_min = o.type == "cylinder"
+                                   ? m0 * std::min(e.x * e.x / 8, (3 * e.x * e.x / 4 + e.z * e.z) / 12)
+                                   : m0 * std::min({e.y * e.y + e.z * e.z, e.x * e.x + e.z * e.z, e.x * e.x + e.y * e.y}) / 12;
+      for (double moment : *o.inertia)
+        if (moment < 0.5 * solid_min) {
+          char buf[160];
+          std::snprintf(buf, sizeof buf, ": inertia %g kg m^2 is under half the smallest moment of a solid of its mass and shape (%g)",
+                        moment, solid_min);
+          return Error{ErrorKind::invalid, where + buf, "leave inertia out for a solid's"};
+        }
+    }
     m.inertias.push_back(o.inertia ? *o.inertia : std::array<double, 3>{});
     m.zone.push_back(o.type == "zone");
     m.rigid.push_back(o.type != "zone" && o.category == "rigid");

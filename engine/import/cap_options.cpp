@@ -20,8 +20,10 @@
 #include <cerrno>
 #include <cstring>
 
+#include "engine/files.h"
 #include "engine/git.h"
 #include "engine/merge.h"
+#include "engine/oracle.h"
 #include "engine/repo_impl.h"
 #include "engine/skills.h"
 #include "repo_format/message.h"
@@ -45,43 +47,12 @@ const std::set<std::string> k_namespace = {
 constexpr size_t k_max_file = 64u << 20;
 constexpr double k_moved_m = 0.01;  // an object counts as moved beyond this x-y distance
 // cap_options' pybullet objects: 0.1 kg, 1 kg m^2 about every axis (so its blocks barely tip),
-// friction 1.0 (shared/CAP-OPTIONS-NOTES.md).
+// friction 1.0 (issue 15's measurement of its simulator; docs/IMPORT.md, "Physics").
 constexpr double k_cap_mass = 0.1, k_cap_friction = 1.0;
 constexpr std::array<double, 3> k_cap_inertia{1, 1, 1};
 
-// A file of the memory: a regular file, never through a symbolic link (a memory is untrusted: a
-// link could read anything the user can, or a /proc file that never ends), at most 64 MB whatever
-// its size says.
-Result<std::string> read_file(const fs::path& p) {
-  int fd = ::open(p.c_str(), O_RDONLY | O_NOFOLLOW | O_CLOEXEC | O_NONBLOCK);
-  if (fd < 0)
-    return Error::invalid("cannot read " + p.string() + ": " +
-                          (errno == ELOOP ? std::string("it is a symbolic link") : std::strerror(errno)));
-  struct stat st {};
-  if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
-    ::close(fd);
-    return Error::invalid("cannot read " + p.string() + ": not a regular file");
-  }
-  std::string out;
-  char buf[1 << 16];
-  for (;;) {
-    ssize_t n = ::read(fd, buf, sizeof buf);
-    if (n < 0 && errno == EINTR) continue;
-    if (n < 0) {
-      int e = errno;
-      ::close(fd);
-      return Error::invalid("cannot read " + p.string() + ": " + std::strerror(e));
-    }
-    if (n == 0) break;
-    out.append(buf, static_cast<size_t>(n));
-    if (out.size() > k_max_file) {
-      ::close(fd);
-      return Error::invalid(p.string() + " is larger than 64 MB");
-    }
-  }
-  ::close(fd);
-  return out;
-}
+// A file of the memory (untrusted: engine/files.h), at most 64 MB.
+Result<std::string> read_file(const fs::path& p) { return read_untrusted_file(p.string(), k_max_file, "64 MB"); }
 
 struct CapSkill {
   std::string name, code;  // code.py
@@ -247,9 +218,15 @@ Json to_json(const CapImportReport& r) {
 namespace {
 
 // --repair-stale (CapImportOptions::repair_stale): the ids of the objects put where the recording
-// ends, those that moved listed in `moved`; an error when the rollout could not run.
-Result<std::vector<std::string>> repair_stale(format::Task& t, const std::vector<std::string>& moved_fixed,
-                                              const std::map<std::string, std::string>& sources, runtime::Runtime& rt) {
+// ends (those that moved by more than 1 mm), and whether the repaired scene then reproduces the
+// final one (a second rollout, judged as skl test judges). An error when a rollout could not run
+// (environment) or the code did not run to its end (then what it would have touched is unknown).
+struct Repair {
+  std::vector<std::string> moved;
+  bool reproduces = false;
+};
+Result<Repair> repair_stale(format::Task& t, const std::vector<std::string>& moved_fixed,
+                            const std::map<std::string, std::string>& sources, runtime::Runtime& rt) {
   const format::Scene& final_scene = *t.final_scene;
   auto at_final = [&](format::SceneObject& o) {
     const format::SceneObject* f = by_id(final_scene, o.id);
@@ -269,6 +246,7 @@ Result<std::vector<std::string>> repair_stale(format::Task& t, const std::vector
   rq.task = {"", format::task_path(t.id), t.code};
   for (const auto& [name, src] : sources) rq.skills.push_back({name, format::skill_source_path(name), src});
   SKL_TRY(runtime::RolloutResult res, rt.run(rq));
+  if (res.error) return Error::failed("its code did not run to its end (" + res.error->kind + ": " + res.error->message + ")");
   std::set<std::string> touched(res.grasped.begin(), res.grasped.end());
   for (const auto& o : scene.objects)
     if (const format::SceneObject* f = by_id(res.final_scene, o.id);
@@ -276,8 +254,13 @@ Result<std::vector<std::string>> repair_stale(format::Task& t, const std::vector
       touched.insert(o.id);
   for (auto& o : scene.objects)
     if (o.category == "rigid" && !touched.count(o.id) && at_final(o)) moved.push_back(o.id);
+  rq.scene = scene;
+  SKL_TRY(runtime::RolloutResult again, rt.run(rq));
+  Repair out;
+  out.moved = std::move(moved);
+  out.reproduces = !again.error && match_final_scene(final_scene, again.final_scene, Tolerances{}).pass;
   t.scene = std::move(scene);
-  return moved;
+  return out;
 }
 
 }  // namespace
@@ -679,6 +662,13 @@ Result<CapImportReport> import_cap_options(const CapImportOptions& opts, runtime
         std::sort(notes.begin(), notes.end());
         notes.erase(std::unique(notes.begin(), notes.end()), notes.end());  // the same zone in both scenes
         for (const auto& n : notes) defect("zone-size", where, n);
+        std::vector<std::string> nowhere;
+        std::set<std::string> calls;
+        for (const auto& c : free_calls(e.code)) calls.insert(c);
+        for (const auto& c : free_calls(version)) calls.insert(c);
+        for (const auto& c : calls)
+          if (!skills.count(c) && !k_namespace.count(c) && c != name)
+            nowhere.push_back(c + (helper_home.count(c) ? " (a helper inside " + helper_home[c] + "'s file)" : ""));
         if (!t.final_scene) {
           bad.push_back("no final scene");
           defect("no-final", where, "it has no final scene");
@@ -704,33 +694,34 @@ Result<CapImportReport> import_cap_options(const CapImportOptions& opts, runtime
             std::string what = "fixed object" + std::string(moved_fixed.size() > 1 ? "s " : " ") + join(moved_fixed) +
                                " moved between the initial and the final scene";
             std::string fixed;  // why it stays known-bad, or what the repair did
-            if (opts.repair_stale) {
+            bool reproduces = false;
+            if (opts.repair_stale && !nowhere.empty()) {
+              what += "; not repaired: its code calls a skill defined nowhere, so a rollout cannot tell what it touches";
+            } else if (opts.repair_stale) {
               std::map<std::string, std::string> sources = committed;
               sources[name] = version;
               for (auto it = sources.begin(); it != sources.end();) it = it->second.empty() ? sources.erase(it) : std::next(it);
               progress("repairing the stale initial scene of example " + eid);
-              if (auto moved = repair_stale(t, moved_fixed, sources, rt)) {
-                fixed = (moved->size() == 1 ? "object " : "objects ") + join(*moved) +
-                        (moved->size() == 1 ? " starts" : " start") + " where the recording ends";
+              auto repaired = repair_stale(t, moved_fixed, sources, rt);
+              if (!repaired && repaired.error().kind == ErrorKind::environment) return repaired.error();
+              if (repaired) {
+                fixed = (repaired->moved.size() == 1 ? "object " : "objects ") + join(repaired->moved) +
+                        (repaired->moved.size() == 1 ? " starts" : " start") + " where the recording ends";
+                reproduces = repaired->reproduces;
                 t.provenance["repaired"] = "stale initial scene (--repair-stale): " + fixed;
-                rep.repaired.push_back(where + ": " + fixed);
-                what += "; repaired: " + fixed;
+                rep.repaired.push_back(where + ": " + fixed + (reproduces ? "" : "; it still does not reproduce"));
+                what += "; repaired: " + fixed + (reproduces ? "" : ", and it still does not reproduce");
               } else {
-                what += "; not repaired: " + moved.error().message;
-                fixed.clear();
+                what += "; not repaired: " + repaired.error().message;
               }
             }
-            if (fixed.empty()) bad.push_back("stale initial scene");
+            // Repaired and reproducing: no longer known-bad for it. Repaired but not reproducing:
+            // what the code touched started elsewhere, which the data does not say.
+            if (!reproduces)
+              bad.push_back(fixed.empty() ? "stale initial scene" : "stale initial scene (repaired, still does not reproduce)");
             defect("stale-initial", where, what);
           }
         }
-        std::vector<std::string> nowhere;
-        std::set<std::string> calls;
-        for (const auto& c : free_calls(e.code)) calls.insert(c);
-        for (const auto& c : free_calls(version)) calls.insert(c);
-        for (const auto& c : calls)
-          if (!skills.count(c) && !k_namespace.count(c) && c != name)
-            nowhere.push_back(c + (helper_home.count(c) ? " (a helper inside " + helper_home[c] + "'s file)" : ""));
         if (!nowhere.empty()) {
           bad.push_back("calls " + join(nowhere) + ", defined nowhere in the memory");
           defect("missing-skill", where, "calls " + join(nowhere) + ", defined nowhere in the memory");

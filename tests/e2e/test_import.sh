@@ -44,7 +44,7 @@ REPORT=$OUT
 [ ! -e "$MARKER" ] || fail "a hostile pickle ran code: $MARKER exists"
 equals "$(jq_ 'print(sorted(s["name"] for s in d["skills"]))')" \
   "['build_tower', 'col_of', 'inspect_scene', 'make_line', 'place_in_zone', 'put_on_ledge', 'row_of', 'stack_blocks']" "imported skills"
-equals "$(jq_ 'print(d["primitives"], d["tasks"], d["known_bad"])')" "['put_first_on_second'] 14 4" "primitives, tasks, known-bad"
+equals "$(jq_ 'print(d["primitives"], d["tasks"], d["known_bad"])')" "['put_first_on_second'] 15 5" "primitives, tasks, known-bad"
 equals "$(jq_ 'print({s["name"]: s["versions"] for s in d["skills"]}["stack_blocks"], {s["name"]: s["versions"] for s in d["skills"]}["make_line"])')" \
   "3 2" "versions rebuilt from the examples' skill_code and code.py"
 # Every defect kind, with the example it is in.
@@ -80,14 +80,14 @@ contains "$OUT" "Skl-Event: import"
 # skl test: the old make_line example fails on the new signature; KNOWN-BAD tasks are shown and
 # not counted.
 expect_rc 1 skl test
-contains "$OUT" "9 passed, 1 failed, 4 known-bad (not counted)"
+contains "$OUT" "9 passed, 1 failed, 5 known-bad (not counted)"
 contains "$OUT" "missing 1 required positional argument: 'axis'"
 contains "$OUT" "KNOWN-BAD: stale initial scene (not counted)"
 contains "$OUT" "KNOWN-BAD: truncated final scene (not counted)"
 contains "$OUT" "KNOWN-BAD: no final scene (not counted)"
 contains "$OUT" "KNOWN-BAD: calls old_sweep, defined nowhere in the memory (not counted)"
 expect_rc 1 skl test --json
-equals "$(jq_ 'print(d["summary"]["known_bad"], d["summary"]["failed"])')" "4 1" "JSON counts"
+equals "$(jq_ 'print(d["summary"]["known_bad"], d["summary"]["failed"])')" "5 1" "JSON counts"
 LINE1=$(jq_ 'print([t["task"] for t in d["tasks"] if t["result"] == "ERROR" and not t["known_bad"]][0])')
 
 # bisect names the import commit where make_line gained its parameter.
@@ -107,7 +107,7 @@ cd "$SANDBOX"
 /usr/bin/python3 "$SKL_SOURCE_DIR/tests/support/make_cap_memory.py" "$SANDBOX/gitmem" --git || fail "the generator failed"
 expect_ok skl import cap-options gitmem lib2 --json
 contains "$(jq_ 'print(d["recovered"])')" "old_sweep: from git commit $(git -C gitmem rev-parse HEAD~1 | cut -c1-10), deleted in $(git -C gitmem rev-parse HEAD | cut -c1-10)"
-equals "$(jq_ 'print(d["known_bad"])')" "3" "the call of old_sweep is no longer a defect"
+equals "$(jq_ 'print(d["known_bad"])')" "4" "the call of old_sweep is no longer a defect"
 cd lib2
 expect_ok skl log --oneline
 contains "$OUT" "import old_sweep: recovered"
@@ -124,7 +124,7 @@ contains "$OUT" "$(git rev-parse HEAD) is the first commit where task $SWEEP fai
 cd "$SANDBOX"
 expect_rc 1 skl import cap-options "$MEM" lib3 --test --json
 equals "$(jq_ 'import collections; print(sorted(collections.Counter(t["cause"] for t in d["test"]).items()))')" \
-  "[('code drift since it was recorded', 1), ('known-bad data', 4), ('reproduces', 9)]" "causes"
+  "[('code drift since it was recorded', 1), ('known-bad data', 5), ('reproduces', 9)]" "causes"
 equals "$(jq_ 'print([(t["skill"], t["recorded"], t["current"]) for t in d["test"] if t["cause"].startswith("code drift")])')" \
   "[('make_line', 'PASS', 'ERROR')]" "the drifted example"
 [ ! -e "$MARKER" ] || fail "a hostile pickle ran code: $MARKER exists"
@@ -140,7 +140,7 @@ objs = t["scene"]["objects"] + t["final_scene"]["objects"]
 assert objs and all(o["mass"] == 0.1 and o["friction"] == 1.0 and o["inertia"] == [1, 1, 1] for o in objs), objs
 PY
 expect_rc 1 skl import cap-options "$MEM" lib4 --test
-contains "$OUT" "physics: 1 of 14 tasks end otherwise with physical inertia"
+contains "$OUT" "physics: 1 of 15 tasks end otherwise with physical inertia"
 contains "$OUT" "PASS -> FAIL  put_on_ledge  tk-"
 cd lib3
 expect_ok skl test --task "$LEDGE"
@@ -159,7 +159,10 @@ cd "$SANDBOX"
 # --repair-stale: the stale example's untouched objects start where its recording ends, which its
 # provenance says; it is no longer KNOWN-BAD and reproduces. Without the flag nothing is repaired.
 expect_rc 1 skl import cap-options "$MEM" lib5 --repair-stale --test --json
-equals "$(jq_ 'print(d["known_bad"], len(d["repaired"]))')" "3 1" "one stale scene repaired, three tasks still known-bad"
+equals "$(jq_ 'print(d["known_bad"], len(d["repaired"]))')" "4 1" "one stale scene repaired, four tasks still known-bad"
+# The other stale example's code raises: what it would touch is unknown, so it is left as it was.
+contains "$(jq_ 'print([x["detail"] for x in d["defects"] if x["kind"] == "stale-initial"])')" \
+  "not repaired: its code did not run to its end (exception: list index out of range)"
 contains "$(jq_ 'print(d["repaired"][0])')" "objects 8, 6, 7 start where the recording ends"
 STALE=$(jq_ 'print([t["task"] for t in d["test"] if t["example"] == "'"$(jq_ 'print(d["repaired"][0].split()[1].rstrip(":"))')"'"][0])')
 equals "$(jq_ 'print([(t["recorded"], t["cause"]) for t in d["test"] if t["task"] == "'"$STALE"'"])')" "[('PASS', 'reproduces')]" \
@@ -176,7 +179,7 @@ printf 'def place_near(obj, target):\n    """Put obj near target."""\n    pass\n
 expect_ok skl propose place_near --header "$SANDBOX/pn.py"
 MAIN=$(git rev-parse main)
 expect_ok skl import cap-options "$MEM" --branch cap/import --json
-equals "$(jq_ 'print(d["branch"], d["tasks"])')" "cap/import 14" "the branch and its tasks"
+equals "$(jq_ 'print(d["branch"], d["tasks"])')" "cap/import 15" "the branch and its tasks"
 equals "$(git rev-parse main)" "$MAIN" "main did not move"
 equals "$(git symbolic-ref --short HEAD)" "main" "HEAD stays on main"
 [ ! -e skills/stack_blocks.py ] || fail "the working tree followed the import's branch"

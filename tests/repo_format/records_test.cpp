@@ -124,6 +124,9 @@ TEST(Scene, InertiaIsOptionalAndARigidBodys) {
   EXPECT_EQ(error_of(scene_from_json(j, "s.json")), "s.json: $.objects[0].inertia: expected 3 numbers, got 2");
   j.at("objects")[0]["inertia"] = {2e6, 2e6, 2e6};
   EXPECT_EQ(error_of(scene_from_json(j, "s.json")), "s.json: $.objects[0].inertia[0]: must be at most 1e6 kg m^2");
+  j.at("objects")[0]["inertia"] = {1, 1, 1};
+  j.at("objects")[0]["type"] = "zone";
+  EXPECT_EQ(error_of(scene_from_json(j, "s.json")), "s.json: $.objects[0].inertia: a zone is not simulated: it has no inertia");
 }
 
 TEST(Scene, DefaultsForOptionalFields) {

@@ -172,7 +172,7 @@ TEST(Physics, ARecordedInertiaOf1KgM2KeepsAnOverhangingBlockUp) {
 TEST(Physics, AnExplicitSolidInertiaEndsAsTheDefaultOne) {
   auto scene = [](bool explicit_inertia) {
     format::Scene s;
-    const double m = 0.1, a = 0.04, b = 0.04, c = 0.12;  // a tall block, off balance on a smaller one
+    const double m = 0.1, a = 0.04, b = 0.05, c = 0.12;  // a != b: the moments are per axis  // a tall block, off balance on a smaller one
     s.objects = {block("base", 0.50, 0.0, {0.03, 0.03, 0.03}), block("top", 0.525, 0.0, {a, b, c}, rad(20), k_table_top_z + 0.03)};
     s.objects[1].mass = m;
     if (explicit_inertia) s.objects[1].inertia = std::array<double, 3>{m * (b * b + c * c) / 12, m * (a * a + c * c) / 12, m * (a * a + b * b) / 12};
@@ -194,6 +194,11 @@ TEST(Physics, AnInertiaNoRigidBodyHasIsRefused) {
   auto w = World::create(s);
   ASSERT_FALSE(w);
   EXPECT_NE(w.error().message.find("inertia"), std::string::npos) << w.error().message;
+  // Far below a solid's (2.7e-5 for 0.1 kg, 4 cm): it would turn unstably at the fixed step.
+  s.objects[0].inertia = std::array<double, 3>{1e-6, 1e-6, 1e-6};
+  auto tiny = World::create(s);
+  ASSERT_FALSE(tiny);
+  EXPECT_NE(tiny.error().message.find("under half the smallest moment of a solid"), std::string::npos) << tiny.error().message;
 }
 
 TEST(Physics, ABlockOnATurnedBaseHoldsWhatItsFootprintHolds) {

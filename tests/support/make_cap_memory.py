@@ -19,7 +19,7 @@ What the memory holds (docs/IMPORT.md lists what the import makes of each):
   put_on_ledge     an example that reproduces only with cap_options' recorded 1 kg m^2 inertia
   put_first_on_second   a core primitive (is_core_primitive), which maps to skl's primitive
 and examples with each data defect: colours None, a zone size as a 6-tuple, a call of a skill the
-memory no longer defines (old_sweep), a stale initial scene, a final scene missing an object the
+memory no longer defines (old_sweep), two stale initial scenes (one whose code raises), a final scene missing an object the
 code popped from the live list, and no final scene.
 
   make_cap_memory.py DIR [--git] [--malicious [--marker FILE]]
@@ -484,6 +484,11 @@ def main():
             "objs = get_objects()\nstack_blocks(objs[0], objs[1])\n", [s1, s2, s3, sz],
             [moved(s1, 0.65, 0.30, level=1), moved(s2, 0.65, 0.30), moved(s3, 0.45, -0.30), moved(sz, 0.35, 0.25)],
             STACK_V2)
+    # A stale example whose code raises: --repair-stale cannot tell what it touches, so it stays.
+    u1, u2, uz = block(5, 0.35, -0.10), block(6, 0.60, 0.20), zone(7, 0.45, -0.30)
+    example("stale2", "stack the first block on the third",
+            "objs = get_objects()\nstack_blocks(objs[0], objs[3])\n", [u1, u2, uz],
+            [moved(u1, 0.62, 0.22, level=1), moved(u2, 0.62, 0.22), moved(uz, 0.50, -0.25)], STACK_V2)
     # row_of and col_of (several defs in one file); col_of called by an example of its own.
     r1, r2 = block(5, 0.60, -0.30), block(6, 0.65, 0.30)
     example("row1", "put the blocks in a row at y = 0.1",
@@ -517,7 +522,7 @@ def main():
         write_example(root, ex, numpy2=(k % 2 == 1))
 
     write_skill(root, "stack_blocks", STACK_V3,
-                [ids[k] for k in ("stack1", "stack2", "stale1", "popped1", "nofinal1", "deleted1")])
+                [ids[k] for k in ("stack1", "stack2", "stale1", "stale2", "popped1", "nofinal1", "deleted1")])
     write_skill(root, "make_line", LINE_V2, [ids["line1"], ids["line2"]], numpy2=True)
     write_skill(root, "place_in_zone", ZONE_CODE, [ids["zone1"]])
     write_skill(root, "build_tower", TOWER_CODE, [ids["tower1"]])

@@ -1,0 +1,17 @@
+// Reading files that come from outside the repository (a cap_options memory, an evaluation
+// suite): untrusted, so never through a symbolic link, only regular files, and never more than
+// a bound whatever the file's size says (a /proc file has no end).
+#pragma once
+
+#include <cstddef>
+#include <string>
+
+#include "repo_format/result.h"
+
+namespace skl::engine {
+
+// The bytes of `path`; ErrorKind::invalid naming the path when it is a link, not a regular file,
+// unreadable or larger than `max_bytes` ("<path> is larger than <what>").
+Result<std::string> read_untrusted_file(const std::string& path, size_t max_bytes, const std::string& what);
+
+}  // namespace skl::engine
