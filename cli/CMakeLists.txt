@@ -7,7 +7,7 @@ add_custom_command(OUTPUT ${SKL_DEMO_CPP}
           -P ${PROJECT_SOURCE_DIR}/scripts/embed_files.cmake
   DEPENDS ${PROJECT_SOURCE_DIR}/scripts/demo/cassette.jsonl ${PROJECT_SOURCE_DIR}/scripts/embed_files.cmake
   COMMENT "Embedding scripts/demo" VERBATIM)
-add_executable(skl main.cpp common.cpp terminal.cpp graph.cpp transfer.cpp settings.cpp rollout.cpp ${SKL_DEMO_CPP} ${SKL_CLI_COMMANDS})
+add_executable(skl main.cpp common.cpp terminal.cpp graph.cpp transfer.cpp settings.cpp rollout.cpp eval_report.cpp ${SKL_DEMO_CPP} ${SKL_CLI_COMMANDS})
 target_compile_definitions(skl PRIVATE SKL_VERSION="${PROJECT_VERSION}")
 target_link_libraries(skl PRIVATE skl_runtime skl_sim skl_engine skl_repo_format CLI11::CLI11)
 add_dependencies(skl skl-runtime)  # skl runs code through it

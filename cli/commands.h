@@ -32,6 +32,7 @@ void setup_teach(CLI::App& app);
 void setup_session(CLI::App& app);
 void setup_demo(CLI::App& app);
 void setup_run(CLI::App& app);
+void setup_eval(CLI::App& app);
 void setup_search(CLI::App& app);
 void setup_config(CLI::App& app);
 void setup_doctor(CLI::App& app);
@@ -44,7 +45,7 @@ void setup_import(CLI::App& app);
 
 // In the order `skl --help` lists them.
 inline void setup_all(CLI::App& app) {
-  for (auto* setup : {setup_init, setup_status, setup_propose, setup_teach, setup_session, setup_run, setup_edit, setup_mv, setup_rm, setup_log, setup_show,
+  for (auto* setup : {setup_init, setup_status, setup_propose, setup_teach, setup_session, setup_run, setup_eval, setup_edit, setup_mv, setup_rm, setup_log, setup_show,
                       setup_diff, setup_revert, setup_branch, setup_switch, setup_merge, setup_clone, setup_remote, setup_fetch,
                       setup_pull, setup_push, setup_import, setup_scene, setup_exec, setup_task, setup_test, setup_bisect, setup_search, setup_config, setup_doctor, setup_op,
                       setup_undo, setup_redo, setup_index, setup_fsck, setup_demo})

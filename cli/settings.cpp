@@ -27,6 +27,8 @@ const std::vector<SettingInfo>& setting_keys() {
       {"llm.timeout_sec", "SKL_LLM_TIMEOUT_SEC", "time limit of one attempt of a call (default 120)"},
       {"llm.connect_timeout_sec", nullptr, "time limit to connect (default 10)"},
       {"llm.max_attempts", nullptr, "attempts of a call, retries included (default 4)"},
+      {"llm.price_input", nullptr, "USD per million prompt tokens, for skl eval's cost (default: none)"},
+      {"llm.price_output", nullptr, "USD per million completion tokens, for skl eval's cost (default: none)"},
   };
   return keys;
 }
@@ -85,6 +87,10 @@ Status check_setting(const std::string& key, const std::string& value) {
   if (key == "llm.timeout_sec" || key == "llm.connect_timeout_sec") {
     double d;
     if (!parse_number(value, d) || !(d > 0) || d > 3600) return Error::invalid(key + " must be a number of seconds within (0, 3600], not '" + value + "'");
+  }
+  if (key == "llm.price_input" || key == "llm.price_output") {
+    double d;
+    if (!parse_number(value, d) || !(d >= 0) || d > 100000) return Error::invalid(key + " must be a number of USD per million tokens within [0, 100000], not '" + value + "'");
   }
   if (key == "llm.max_attempts") {
     double d;
@@ -172,6 +178,8 @@ Result<engine::LlmConfig> llm_config() {
   c.timeout_sec = std::stod(s["llm.timeout_sec"].value);
   c.connect_timeout_sec = std::stod(s["llm.connect_timeout_sec"].value);
   c.max_attempts = std::stoi(s["llm.max_attempts"].value);
+  if (!s["llm.price_input"].value.empty()) c.price_input = std::stod(s["llm.price_input"].value);
+  if (!s["llm.price_output"].value.empty()) c.price_output = std::stod(s["llm.price_output"].value);
   return c;
 }
 

@@ -27,6 +27,8 @@ struct LlmConfig {
   double backoff_base_sec = 0.5;     // 0.5, 1, 2 … (with jitter), or Retry-After when given
   double backoff_max_sec = 30;
   std::uint64_t jitter_seed = 0;     // seeded jitter (no global RNG); 0 = from the clock
+  // USD per million prompt / completion tokens, for skl eval's cost; < 0: not configured.
+  double price_input = -1, price_output = -1;
 };
 
 struct ChatMessage {

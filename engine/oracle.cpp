@@ -377,6 +377,7 @@ const std::vector<FunctionSpec>& functions() {
       {"y", {{"a", Param::object, {}}}, Type::number, "y(a)"},
       {"z", {{"a", Param::object, {}}}, Type::number, "z(a)"},
       {"yaw", {{"a", Param::object, {}}}, Type::number, "yaw(a)"},
+      {"abs", {{"v", Param::number, {}}}, Type::number, "abs(v)"},
   };
   return k;
 }
@@ -1217,6 +1218,10 @@ class Evaluator {
     if (f == "x" || f == "y" || f == "z")
       return number_value(object(*n.args[0]).position[f == "x" ? 0 : f == "y" ? 1 : 2]);
     if (f == "yaw") return number_value(heading_deg(rotation_of(object(*n.args[0])), 0));
+    if (f == "abs") {
+      SKL_TRY(double v, number_arg(n, 0));
+      return number_value(std::abs(v));
+    }
     if (f == "distance") return number_value(distance_3d(object(*n.args[0]).position, object(*n.args[1]).position));
     if (f == "on") {
       std::string why;

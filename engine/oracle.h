@@ -20,7 +20,7 @@
 // that matches exactly one object, or obj(id=..., color=..., type=...)):
 //   on(a, b)  stacked([bottom, ..., top])  in_zone(a, zone)  near(a, point, tol=0.01)
 //   left_of / right_of / in_front_of / behind(a, b, margin=0)  upright(a, tol_deg=10)
-//   distance(a, b) [m]  x(a) y(a) z(a) [m]  yaw(a) [degrees]  obj(id=, color=, type=)
+//   distance(a, b) [m]  x(a) y(a) z(a) [m]  yaw(a) [degrees]  abs(v)  obj(id=, color=, type=)
 // and, or and not take true/false values only, and a check must be true or false: a typed subset
 // is stricter than Python, so a typo such as `x('a') and 0.5` is an error instead of always true.
 #pragma once

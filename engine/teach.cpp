@@ -929,6 +929,8 @@ Result<CommitResult> abandon(Repo& repo, const std::string& note) {
   return out;
 }
 
+std::string code_error_text(const runtime::CodeError& e) { return error_paragraph(e); }
+
 Result<ActorAnswer> actor_code(Repo* library, const std::string& branch, TeachContext& ctx, const std::string& instruction,
                                const format::Scene& scene, const std::string& hint_text) {
   if (instruction.find_first_not_of(" \t\n") == std::string::npos) return Error::invalid("an instruction is needed");

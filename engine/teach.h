@@ -19,6 +19,7 @@
 
 namespace skl::runtime {
 class Runtime;
+struct CodeError;
 }
 
 namespace skl::engine {
@@ -162,6 +163,10 @@ struct ActorAnswer {
 };
 Result<ActorAnswer> actor_code(Repo* library, const std::string& branch, TeachContext& ctx, const std::string& instruction,
                                const format::Scene& scene, const std::string& hint = "");
+
+// A rollout's code error as people read it: the kind or type, the message, and the frames in skill
+// and task files with their lines ("NameError: … \n  at task.py line 3").
+std::string code_error_text(const runtime::CodeError& e);
 
 struct RunResult {
   std::string instruction, hint, code, model, prompt_sha;

@@ -108,6 +108,14 @@ TEST(OracleValidate, AcceptsTheWholeGrammar) {
     EXPECT_TRUE(validate_check(expr, s)) << expr << ": " << validate_check(expr, s).error().message;
 }
 
+// abs(): the distance along one axis, whichever side (blue is at y -0.2, red at 0.2).
+TEST(OracleEvaluate, AbsOfANumber) {
+  format::Scene s = table();
+  expect_check("abs(y('blue') - y('red')) > 0.39 and abs(y('red') - y('blue')) < 0.41", s, true);
+  expect_check("abs(y('blue') - y('red')) < 0.1", s, false);
+  EXPECT_TRUE(invalid_with(validate_check("abs('blue')", s), "abs()'s 'v' must be a number"));
+}
+
 TEST(OracleValidate, SyntaxErrorNamesTheColumn) {
   format::Scene s = table();
   EXPECT_TRUE(invalid_with(validate_check("on('blue', 'red'", s),

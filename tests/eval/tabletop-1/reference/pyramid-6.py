@@ -1,0 +1,8 @@
+# A 3-2-1 pyramid in the zone: blue row along y at the bottom, green on the gaps, red on top.
+objs = {o.id: o for o in get_objects()}
+zp = get_object_pose(objs['zone_1']).position
+s = 0.045  # block pitch: 4 cm blocks with a 5 mm gap
+plan = [('blue_block_1', -s, 0.02), ('blue_block_2', 0.0, 0.02), ('blue_block_3', s, 0.02),
+        ('green_block_1', -s / 2, 0.06), ('green_block_2', s / 2, 0.06), ('red_block_1', 0.0, 0.10)]
+for block_id, dy, z in plan:
+    put_first_on_second(get_object_pose(objs[block_id]), Pose(Point3D(zp.x, zp.y + dy, z), Rotation.identity()))

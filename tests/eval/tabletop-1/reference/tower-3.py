@@ -1,0 +1,4 @@
+# Blue stays at the bottom; green on blue, then red on green.
+objs = {o.id: o for o in get_objects()}
+put_first_on_second(get_object_pose(objs['green_block_1']), get_object_pose(objs['blue_block_1']))
+put_first_on_second(get_object_pose(objs['red_block_1']), get_object_pose(objs['green_block_1']))

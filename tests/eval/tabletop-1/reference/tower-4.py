@@ -1,0 +1,6 @@
+# A tower of the four yellow blocks in the zone.
+objs = {o.id: o for o in get_objects()}
+zp = get_object_pose(objs['zone_1']).position
+yellows = [o for o in objs.values() if o.objectType == 'block' and o.color == 'yellow']
+for k, block in enumerate(yellows):
+    put_first_on_second(get_object_pose(block), Pose(Point3D(zp.x, zp.y, 0.02 + 0.04 * k), Rotation.identity()))

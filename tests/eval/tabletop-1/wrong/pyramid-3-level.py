@@ -1,0 +1,17 @@
+# Wrong: each level's row length is computed as one less than the level below, starting from 4,
+# but the loop for the top level is off by one (range(n - 1)), so the pyramid misses a block in
+# each top row.
+objs = {o.id: o for o in get_objects()}
+zp = get_object_pose(objs['zone_1']).position
+pitch = 0.045
+levels = [('blue', 4, 0.02), ('green', 3, 0.06), ('red', 2, 0.10)]
+for colour, n, z in levels:
+    blocks = [o for o in objs.values() if o.objectType == 'block' and o.color == colour]
+    k = 0
+    count = n - 1 if colour == 'red' else n
+    for a in range(2):
+        for b in range(count):
+            x = zp.x + (a - 0.5) * pitch
+            y = zp.y + (b - (n - 1) / 2) * pitch
+            put_first_on_second(get_object_pose(blocks[k]), Pose(Point3D(x, y, z), Rotation.identity()))
+            k += 1
