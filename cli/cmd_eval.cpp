@@ -1,5 +1,6 @@
 // skl eval SUITE: a model and a library measured on a benchmark suite (engine/eval/, docs/EVAL.md).
-// skl eval --compare A.json B.json: which cases changed between two results.
+// skl eval --compare A.json B.json [C.json…]: which cases changed between two results, or each
+// case under each of several.
 #include <unistd.h>
 
 #include <algorithm>
@@ -113,8 +114,56 @@ Status write_html(const std::string& path, const std::vector<const engine::EvalR
   return ok();
 }
 
+// Three or more results: each case's passes under each, side by side (and the page).
+int run_matrix(const EvalCliOptions& o) {
+  std::vector<engine::EvalRun> runs;
+  for (const auto& path : o.compare) {
+    auto r = read_result(path);
+    if (!r) return report(r.error());
+    runs.push_back(std::move(*r));
+  }
+  std::vector<const engine::EvalRun*> ptrs;
+  for (const auto& r : runs) ptrs.push_back(&r);
+  if (!o.html.empty())
+    if (Status st = write_html(o.html, ptrs); !st) return report(st.error());
+  std::string t;
+  for (size_t k = 0; k < runs.size(); ++k) t += std::string(1, static_cast<char>('A' + k % 26)) + ": " + describe(runs[k]) + "\n";
+  std::vector<std::string> ids;
+  for (const auto& r : runs)
+    for (const auto& c : r.cases)
+      if (std::find(ids.begin(), ids.end(), c.id) == ids.end()) ids.push_back(c.id);
+  size_t wi = 7;
+  for (const auto& id : ids) wi = std::max(wi, id.size() + 2);
+  t += pad("case", wi);
+  for (size_t k = 0; k < runs.size(); ++k) t += pad(std::string(1, static_cast<char>('A' + k % 26)), 8);
+  t += "\n";
+  format::Json rows = format::Json::array();
+  for (const auto& id : ids) {
+    t += pad(id, wi);
+    format::Json row = {{"case", id}, {"rates", format::Json::array()}};
+    for (const auto& r : runs) {
+      auto it = std::find_if(r.cases.begin(), r.cases.end(), [&](const auto& c) { return c.id == id; });
+      t += pad(it == r.cases.end() ? "-" : std::to_string(it->passed) + "/" + std::to_string(it->attempts), 8);
+      row["rates"].push_back(it == r.cases.end() ? format::Json(nullptr) : format::Json(it->rate));
+    }
+    rows.push_back(row);
+    t += "\n";
+  }
+  t += pad("total", wi);
+  format::Json totals = format::Json::array();
+  for (const auto& r : runs) t += pad(pct(r.total.rate), 8), totals.push_back(r.total.rate);
+  t += "\n";
+  if (o.json) {
+    out_json({{"results", o.compare}, {"totals", totals}, {"cases", rows}});
+    return 0;
+  }
+  out(t);
+  return 0;
+}
+
 int run_compare(const EvalCliOptions& o) {
-  if (o.compare.size() != 2) return report(Error::invalid("--compare takes two results (skl eval --json files)"));
+  if (o.compare.size() < 2) return report(Error::invalid("--compare takes two results or more (skl eval --json files)"));
+  if (o.compare.size() > 2) return run_matrix(o);
   auto a = read_result(o.compare[0]);
   if (!a) return report(a.error());
   auto b = read_result(o.compare[1]);
@@ -135,7 +184,28 @@ int run_compare(const EvalCliOptions& o) {
       continue;
     }
     const auto& p = *it->second;
-    if (p.passed == c.passed && p.attempts == c.attempts) continue;
+    if (p.attempts == 0 || c.attempts == 0) {  // an interrupted run did not get to it
+      if (p.attempts != c.attempts) {
+        t += "  " + pad(c.id, 28) + "not run in " + (p.attempts == 0 ? "A" : "B") + "\n";
+        changed.push_back({{"case", c.id}, {"a", p.attempts ? format::Json(p.rate) : format::Json(nullptr)},
+                           {"b", c.attempts ? format::Json(c.rate) : format::Json(nullptr)}});
+      }
+      continue;
+    }
+    if (p.passed == c.passed && p.attempts == c.attempts) {
+      // The same count can hide seeds that swapped: passing on one, failing on another.
+      auto passes = [](const engine::EvalRun& r, const std::string& id) {
+        std::map<std::uint64_t, bool> m;
+        for (const auto& x : r.attempts)
+          if (x.case_id == id) m[x.seed] = x.outcome == "pass";
+        return m;
+      };
+      if (passes(*a, c.id) != passes(*b, c.id)) {
+        t += "  " + pad(c.id, 28) + std::to_string(p.passed) + "/" + std::to_string(p.attempts) + " on other seeds\n";
+        changed.push_back({{"case", c.id}, {"a", p.rate}, {"b", c.rate}, {"seeds_differ", true}});
+      }
+      continue;
+    }
     better += c.rate > p.rate, worse += c.rate < p.rate;
     char d[32];
     std::snprintf(d, sizeof d, "%+.0f points", (c.rate - p.rate) * 100);
@@ -167,7 +237,8 @@ std::string cassette_model(const std::string& path) {
   std::string line;
   while (std::getline(f, line)) {
     auto j = format::Json::parse(line, nullptr, false);
-    if (j.is_object() && j.contains("request") && j["request"].is_object() && j["request"].contains("model") && j["request"]["model"].is_string())
+    if (j.is_object() && j.value("endpoint", std::string()) == "chat/completions" && j.contains("request") &&
+        j["request"].is_object() && j["request"].contains("model") && j["request"]["model"].is_string())
       return j["request"]["model"].get<std::string>();
   }
   return "";
@@ -216,7 +287,9 @@ int run_eval_cmd(const EvalCliOptions& o) {
     if (!o.record.empty()) config->provider = "record", config->cassette = o.record;
     if (!o.replay.empty()) {
       config->provider = "replay", config->cassette = o.replay;
-      if (o.model.empty() && config->model.empty()) config->model = cassette_model(o.replay);
+      // The model the cassette was recorded with, whatever llm.model says: a replay asks what
+      // the recording asked.
+      if (o.model.empty()) config->model = cassette_model(o.replay);
     }
     if (!o.model.empty()) config->model = o.model;
     eo.price_input = config->price_input, eo.price_output = config->price_output;
@@ -230,11 +303,6 @@ int run_eval_cmd(const EvalCliOptions& o) {
   auto roll_rt = runtime::Runtime::start();
   if (!roll_rt) return report(roll_rt.error());
   ctx.runtime = &*parse_rt;
-  std::string pictures;
-  if (!o.html.empty()) {
-    char tmpl[] = "/tmp/skl-eval-XXXXXX";
-    if (const char* d = ::mkdtemp(tmpl)) pictures = eo.pictures_dir = d;
-  }
   const bool tty = ::isatty(2) == 1;
   int passed = 0;
   eo.on_attempt = [&](const engine::EvalAttempt& a, int done, int total) {
@@ -257,11 +325,6 @@ int run_eval_cmd(const EvalCliOptions& o) {
   if (!o.html.empty()) {
     if (Status st = write_html(o.html, {&*run}); !st) rc = report(st.error());
     else if (!o.json) note("wrote " + o.html);
-  }
-  if (!pictures.empty()) {
-    std::error_code ec;
-    fs::remove_all(pictures, ec);
-    for (auto& a : run->attempts) a.picture.clear();  // gone with the folder; the page holds them
   }
   if (o.json) out_json(engine::to_json(*run));
   else out(table(*run));
@@ -294,10 +357,13 @@ void setup_eval(CLI::App& app) {
       ->type_name("DIR");
   cmd->add_option("--time-limit", o->time_limit, "Wall-clock limit of each rollout in seconds (default: 120)")
       ->type_name("SEC")
-      ->check(CLI::PositiveNumber);
+      ->check(CLI::Range(0.01, 86400.0));
   cmd->add_flag("--json", o->json, "Print the whole result as JSON (keep it for --compare)");
   cmd->add_option("--html", o->html, "Also write a self-contained report page to FILE")->type_name("FILE");
-  cmd->add_option("--compare", o->compare, "Instead: which cases changed between two --json results")->type_name("A.json B.json")->expected(2);
+  cmd->add_option("--compare", o->compare,
+                  "Instead: which cases changed between two --json results (with more, each case under each)")
+      ->type_name("A.json B.json...")
+      ->expected(2, 26);
   cmd->add_flag("--list", o->list, "List the suite's cases");
   cmd->footer(
       "Each case is rolled out once per seed and judged by its checks; success rates carry a 95% Wilson\n"

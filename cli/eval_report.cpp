@@ -1,9 +1,14 @@
 #include "cli/eval_report.h"
 
+#include <unistd.h>
+
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <iterator>
 #include <set>
+
+#include "sim/pictures.h"
 
 namespace skl::cli {
 namespace {
@@ -41,13 +46,22 @@ std::string base64(const std::string& in) {
   return out;
 }
 
-// A PNG written by this run, as a data: URI (empty when it is not a PNG or cannot be read).
-std::string png_uri(const std::string& path) {
-  if (path.empty()) return "";
-  std::ifstream f(path, std::ios::binary);
-  std::string bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  if (bytes.size() < 8 || bytes.compare(0, 8, "\x89PNG\r\n\x1a\n") != 0 || bytes.size() > (8u << 20)) return "";
-  return "data:image/png;base64," + base64(bytes);
+// The end of an attempt drawn from its final scene, as a data: URI (empty without a scene). Drawn
+// here, not read from a path a result file names: a shared result is untrusted.
+std::string picture_uri(const format::Scene& scene) {
+  if (scene.objects.empty()) return "";
+  char tmpl[] = "/tmp/skl-eval-picture-XXXXXX";
+  int fd = ::mkstemp(tmpl);
+  if (fd < 0) return "";
+  ::close(fd);
+  std::string uri;
+  if (sim::write_picture(scene, sim::home_joints(), sim::View::perspective, tmpl)) {
+    std::ifstream f(tmpl, std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+    uri = "data:image/png;base64," + base64(bytes);
+  }
+  ::unlink(tmpl);
+  return uri;
 }
 
 std::string pct(double r) {
@@ -61,7 +75,8 @@ std::string label(const engine::EvalRun& r) {
   return m + (r.library ? " + library " + r.library_branch + "@" + r.library_commit.substr(0, 7) : ", primitives only");
 }
 
-const char* k_colours[] = {"#3b6ea8", "#d9822b", "#4f9a5b", "#a24c8f", "#7a6f2a", "#5b5b5b"};
+// Distinct hues; past these, results are told apart by their order in the legend.
+const char* k_colours[] = {"#3b6ea8", "#d9822b", "#4f9a5b", "#a24c8f", "#7a6f2a", "#5b5b5b", "#c23b3b", "#2a8c8c"};
 
 }  // namespace
 
@@ -76,7 +91,7 @@ std::string eval_html(const std::vector<const engine::EvalRun*>& runs) {
       "<tr><th></th><th>model and library</th><th>success</th><th>95% interval</th><th>attempts</th><th>suite sha256</th></tr>\n";
   for (size_t k = 0; k < runs.size(); ++k) {
     const auto& r = *runs[k];
-    h += "<tr><td><span style=\"display:inline-block;width:12px;height:12px;background:" + std::string(k_colours[k % 6]) +
+    h += "<tr><td><span style=\"display:inline-block;width:12px;height:12px;background:" + std::string(k_colours[k % 8]) +
          "\"></span></td><td>" + esc(label(r)) + "</td><td>" + pct(r.total.rate) + "</td><td>" + pct(r.total.lo) + " – " +
          pct(r.total.hi) + "</td><td>" + std::to_string(r.total.passed) + " of " + std::to_string(r.total.attempts) +
          (r.interrupted ? " (interrupted)" : "") + "</td><td><code>" + esc(r.suite_hash.substr(0, 12)) + "</code></td></tr>\n";
@@ -108,7 +123,7 @@ std::string eval_html(const std::vector<const engine::EvalRun*>& runs) {
         if (c.id == ids[i]) {
           int w = static_cast<int>(c.rate * width + 0.5);
           h += "<rect x=\"" + std::to_string(left) + "\" y=\"" + std::to_string(y0 + static_cast<int>(k) * bar) + "\" width=\"" +
-               std::to_string(std::max(w, 1)) + "\" height=\"" + std::to_string(bar - 2) + "\" fill=\"" + k_colours[k % 6] +
+               std::to_string(std::max(w, 1)) + "\" height=\"" + std::to_string(bar - 2) + "\" fill=\"" + k_colours[k % 8] +
                "\"><title>" + esc(c.id + ": " + std::to_string(c.passed) + " of " + std::to_string(c.attempts)) + "</title></rect>\n";
         }
   }
@@ -128,7 +143,7 @@ std::string eval_html(const std::vector<const engine::EvalRun*>& runs) {
            esc(a.reason) + "</p>\n";
       for (const auto& c : a.checks)
         h += std::string("<div>") + (c.ok ? "✓ " : "✗ ") + "<code>" + esc(c.expr) + "</code>: " + esc(c.text) + "</div>\n";
-      if (std::string uri = png_uri(a.picture); !uri.empty())
+      if (std::string uri = picture_uri(a.final_scene); !uri.empty())
         h += "<p><img alt=\"the end of the rollout\" src=\"" + uri + "\"></p>\n";
       if (!a.error.empty()) h += "<pre>" + esc(a.error) + "</pre>\n";
       h += "<pre>" + esc(a.code) + "</pre></div>\n";

@@ -197,8 +197,9 @@ auto reask_once(TeachContext& ctx, const prompts::RenderedPrompt& p, const std::
 }
 
 // Asks for `n` candidates of the skill plus task code and validates each (one re-ask each).
+// `unusable`: when no answer was usable code, the transcript of the calls made (what they cost).
 Result<Generated> ask_code(TeachContext& ctx, const prompts::RenderedPrompt& p, int n, double temperature,
-                           const std::string& skill) {
+                           const std::string& skill, Json* unusable = nullptr) {
   if (!ctx.llm) return Error::environment("no LLM configured", "set one with 'skl config llm.model NAME' (docs/LLM.md)");
   Generated g;
   g.prompt_sha = p.rendered_sha256;
@@ -227,6 +228,7 @@ Result<Generated> ask_code(TeachContext& ctx, const prompts::RenderedPrompt& p, 
     }
     g.candidates.push_back({parsed->function_source, parsed->task_code, {}, ""});
   }
+  if (g.candidates.empty() && unusable) *unusable = g.transcript;
   if (g.candidates.empty())
     return Error::failed("the LLM's answer" + std::string(resp.choices.size() == 1 ? " was" : "s were") + " not usable code: " +
                              (problems.empty() ? std::string("no answer") : problems.front()),
@@ -968,7 +970,19 @@ Result<ActorAnswer> actor_code(Repo* library, const std::string& branch, TeachCo
   SKL_TRY(prompts::RenderedPrompt p,
           prompts::render("actor", {{"skills", prompts::join_sources(texts)}, {"examples", prompts::format_examples(ex)},
                                     {"scene", scene_text(scene)}, {"hint", hint_text}, {"instruction", instruction}}));
-  SKL_TRY(Generated g, ask_code(ctx, p, 1, 0, ""));
+  Json unusable;
+  auto generated = ask_code(ctx, p, 1, 0, "", &unusable);
+  if (!generated && generated.error().kind == ErrorKind::failed && generated.error().message != "interrupted") {
+    // An answer without usable code (after the one re-ask) is the model's result, not an error.
+    out.problem = generated.error().message;
+    out.model = ctx.llm->config().model;
+    out.prompt_sha = p.rendered_sha256;
+    out.family_sha = p.family_sha256;
+    out.transcript = unusable;
+    return out;
+  }
+  if (!generated) return generated.error();
+  Generated& g = *generated;
   out.code = g.candidates.front().task_code.empty() ? g.candidates.front().skill_source : g.candidates.front().task_code;
   out.model = g.model;
   out.prompt_sha = g.prompt_sha;
@@ -985,6 +999,7 @@ Result<RunResult> run_instruction(Repo& repo, TeachContext& ctx, const std::stri
   out.scene = scene;
   out.seed = seed;
   SKL_TRY(ActorAnswer a, actor_code(&repo, "", ctx, instruction, scene, hint_text));
+  if (!a.problem.empty()) return Error::failed(a.problem, "nothing was recorded; run the command again ('skl retry' regenerates)");
   out.skills_offered = a.skills_offered;
   out.code = a.code;
   out.model = a.model;

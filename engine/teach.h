@@ -153,9 +153,11 @@ Result<CommitResult> save_scene(Repo& repo, const std::string& name, const forma
 // save_run records a good result as an accepted task of the first skill the code calls.
 // The actor's task code for an instruction on a scene (SPEC §3: the prompt `skl run` uses), with
 // the skills and examples retrieved from `library` at the tip of `branch` (empty: the current
-// branch), or primitives only when `library` is null. One LLM call and at most one re-ask.
+// branch), or primitives only when `library` is null. One LLM call and at most one re-ask. An
+// answer that holds no usable code even then is no error: `problem` says why, `code` is empty.
 struct ActorAnswer {
   std::string code, model, prompt_sha, family_sha;  // prompt_sha: of the rendered prompt; family: of the templates
+  std::string problem;                               // why no answer was usable code (else empty)
   std::string commit;                                // the library's commit (empty without one)
   std::vector<std::string> skills_offered;
   std::vector<SkillSource> skills;                   // every skill of the library, for the rollout

@@ -8,8 +8,8 @@ REPEATS times (the LLM answered from the recorded cassette, so its time is near 
 measured is skl's: loading the suite, rendering the prompts, parsing the answers in skl-runtime,
 the rollouts and the judging) and prints the medians of skl's own time (the result's skl_ms: wall
 less the LLM's latency) and of the wall time, the sum of the rollouts' own times and its ideal
-over the jobs, and the slowest rollouts. Timings are never asserted; a round whose rates differ
-from tests/eval/tabletop-1/expected.json's at those seeds is reported and is exit 1.
+over the jobs, and the slowest rollouts. Timings are never asserted; rounds whose per-case passes
+differ from each other are reported and are exit 1.
 """
 import argparse
 import json

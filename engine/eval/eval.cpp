@@ -13,7 +13,6 @@
 #include "engine/tasks.h"
 #include "prompts/prompts.h"
 #include "runtime/runtime.h"
-#include "sim/pictures.h"
 
 namespace skl::engine {
 namespace fs = std::filesystem;
@@ -89,7 +88,8 @@ std::pair<double, double> wilson_interval(int k, int n) {
   const double z = 1.959963984540054, p = static_cast<double>(k) / n, z2 = z * z;
   const double centre = (p + z2 / (2 * n)) / (1 + z2 / n);
   const double half = z * std::sqrt(p * (1 - p) / n + z2 / (4.0 * n * n)) / (1 + z2 / n);
-  return {std::max(0.0, centre - half), std::min(1.0, centre + half)};
+  // Exactly 0 and 1 at the ends (rounding leaves 5e-17 otherwise).
+  return {k == 0 ? 0.0 : std::max(0.0, centre - half), k == n ? 1.0 : std::min(1.0, centre + half)};
 }
 
 double EvalRun::cost() const {
@@ -162,103 +162,93 @@ Result<EvalRun> run_eval(const Suite& suite, const EvalOptions& o, TeachContext&
   std::vector<std::optional<EvalAttempt>> done(work.size());
   int finished = 0;
   auto record = [&](EvalAttempt a, size_t index) {
-    if (!o.pictures_dir.empty() && a.outcome != "pass" && !a.final_scene.objects.empty()) {
-      std::error_code ec;
-      fs::create_directories(o.pictures_dir, ec);
-      std::string path = o.pictures_dir + "/" + a.case_id + "-" + std::to_string(a.seed) + ".png";
-      if (sim::write_picture(a.final_scene, sim::home_joints(), sim::View::perspective, path)) a.picture = path;
-    }
     ++finished;
     if (o.on_attempt) o.on_attempt(a, finished, total);
     done[index] = std::move(a);
   };
-  auto land_one = [&]() -> Status {
-    SKL_TRY(auto got, rollouts.wait_each());
-    auto it = flying.find(got.first);
-    if (it == flying.end()) return Error::environment("the runtime answered a rollout it was not given");
-    Flight f = std::move(it->second);
-    flying.erase(it);
-    judge_attempt(f.attempt, *f.c, f.scene, got.second);
-    record(std::move(f.attempt), f.index);
-    return ok();
-  };
   size_t next = 0;
-  Status failure = ok();
+  auto stop = [&](const std::string& why) {
+    if (run.stopped.empty()) run.stopped = why;
+  };
   while (next < work.size() || !flying.empty()) {
+    if (llm_interrupt_flag().load()) run.interrupted = true;
     if (next < work.size() && !run.interrupted && run.stopped.empty() && static_cast<int>(flying.size()) < jobs) {
       const Work& w = work[next];
-      const size_t index = next++;
       EvalAttempt a;
       a.case_id = w.c->id;
       a.seed = w.seed;
       auto scene = case_scene(*w.c, w.seed);
       if (!scene) {
         a.outcome = "setup", a.reason = scene.error().message;
-        record(std::move(a), index);
+        record(std::move(a), next++);
         continue;
       }
-      std::vector<SkillSource> skills = library_skills;
       if (run.mode == "solutions") {
         auto code = read_untrusted_file(o.solutions_dir + "/" + w.c->id + ".py", 1u << 20, "1 MB");
         if (!code) {
           a.outcome = "no-code", a.reason = code.error().message;
-          record(std::move(a), index);
+          record(std::move(a), next++);
           continue;
         }
         a.code = *code;
       } else {
-        if (llm_interrupt_flag().load()) {
-          run.interrupted = true;
-          --next;
-          continue;
-        }
         auto answer = actor_code(o.library, run.library_branch, ctx, w.c->instruction, *scene);
         if (!answer) {
           const Error& e = answer.error();
           if (e.kind == ErrorKind::failed && e.message == "interrupted") {
             run.interrupted = true;
-            --next;
-            continue;
+          } else if (e.kind == ErrorKind::environment) {
+            stop(e.message);
+          } else {  // what the answer held cannot be used (too large, not text): the model's result
+            a.outcome = "no-code", a.reason = first_line(e.message, 200), a.llm_calls = 1;
+            record(std::move(a), next++);
           }
-          if (e.kind == ErrorKind::environment) {
-            run.stopped = e.message;
-            --next;
-            continue;
-          }
-          if (e.kind != ErrorKind::failed) {
-            failure = e;
-            break;
-          }
-          a.outcome = "no-code", a.reason = first_line(e.message, 200);
-          a.llm_calls = 2;  // the answer and its one re-ask (SPEC §7): a failed answer had both
-          record(std::move(a), index);
+          continue;
+        }
+        a.prompt_sha = answer->prompt_sha;
+        add_calls(a, answer->transcript);
+        if (!answer->problem.empty()) {
+          a.outcome = "no-code", a.reason = first_line(answer->problem, 200);
+          record(std::move(a), next++);
           continue;
         }
         a.code = answer->code;
-        a.prompt_sha = answer->prompt_sha;
-        add_calls(a, answer->transcript);
+      }
+      if (format::invalid_utf8_at(a.code) != std::string::npos) {
+        a.outcome = "no-code", a.reason = "the code is not UTF-8 text";
+        record(std::move(a), next++);
+        continue;
       }
       runtime::RolloutRequest rq;
       rq.scene = *scene;
       rq.task = {"", "task.py", a.code};
-      for (const auto& s : skills) rq.skills.push_back({s.name, format::skill_source_path(s.name), s.source});
+      for (const auto& s : library_skills) rq.skills.push_back({s.name, format::skill_source_path(s.name), s.source});
       rq.seed = w.seed;
       rq.limits.wall_sec = o.time_limit_sec;
       auto ticket = rollouts.submit(rq);
       if (!ticket) {
-        failure = ticket.error();
-        break;
+        stop("the runtime refused a rollout: " + ticket.error().message);
+        continue;
       }
-      flying.emplace(*ticket, Flight{std::move(a), *scene, w.c, index});
+      flying.emplace(*ticket, Flight{std::move(a), *scene, w.c, next++});
       continue;
     }
     if (flying.empty()) break;  // interrupted or stopped, and nothing left in flight
-    if (Status st = land_one(); !st) {
-      failure = st;
+    auto got = rollouts.wait_each();
+    if (!got) {  // the runtime itself failed: what is still in flight is lost
+      stop("the runtime failed: " + got.error().message);
       break;
     }
+    auto it = flying.find(got->first);
+    if (it == flying.end()) {
+      stop("the runtime answered a rollout it was not given");
+      break;
+    }
+    Flight f = std::move(it->second);
+    flying.erase(it);
+    judge_attempt(f.attempt, *f.c, f.scene, got->second);
+    record(std::move(f.attempt), f.index);
   }
-  if (!failure) return failure.error();
   for (auto& d : done)
     if (d) run.attempts.push_back(std::move(*d));
   summarise(run, suite, scope);
@@ -281,7 +271,8 @@ Json to_json(const EvalRun& r) {
       results.push_back({{"seed", a.seed}, {"outcome", a.outcome}, {"reason", a.reason}, {"error", a.error}, {"code", a.code},
                          {"checks", checks}, {"llm_calls", a.llm_calls}, {"prompt_tokens", a.prompt_tokens},
                          {"completion_tokens", a.completion_tokens}, {"llm_ms", a.llm_ms}, {"rollout_ms", a.rollout_ms},
-                         {"prompt_sha256", a.prompt_sha}, {"picture", a.picture}});
+                         {"prompt_sha256", a.prompt_sha},
+                         {"final_scene", a.final_scene.objects.empty() ? Json(nullptr) : format::to_json(a.final_scene)}});
     }
     Json c = summary_json(s);
     c["id"] = s.id, c["kind"] = s.kind, c["instruction"] = s.instruction, c["results"] = results;
@@ -332,6 +323,12 @@ Result<EvalRun> eval_from_json(const Json& j, const std::string& source) {
     r.skl_version = j.value("skl_version", std::string());
     r.started = j.value("started", std::string());
     r.interrupted = j.value("interrupted", false);
+    r.stopped = j.value("stopped", std::string());
+    r.seeds = j.value("seeds", 0);
+    r.actor_family_sha = j.value("actor_prompt_sha256", std::string());
+    if (j.contains("prices_usd_per_mtok") && j.at("prices_usd_per_mtok").is_object())
+      r.price_input = j.at("prices_usd_per_mtok").at("input").get<double>(),
+      r.price_output = j.at("prices_usd_per_mtok").at("output").get<double>();
     for (const auto& c : j.at("cases")) {
       EvalCaseSummary s;
       s.id = c.at("id").get<std::string>();
@@ -345,10 +342,18 @@ Result<EvalRun> eval_from_json(const Json& j, const std::string& source) {
         a.reason = x.value("reason", std::string());
         a.error = x.value("error", std::string());
         a.code = x.value("code", std::string());
-        a.picture = x.value("picture", std::string());
         a.llm_calls = x.value("llm_calls", 0);
         a.prompt_tokens = x.value("prompt_tokens", 0LL);
         a.completion_tokens = x.value("completion_tokens", 0LL);
+        a.llm_ms = x.value("llm_ms", 0.0);
+        a.rollout_ms = x.value("rollout_ms", 0.0);
+        a.prompt_sha = x.value("prompt_sha256", std::string());
+        if (x.contains("final_scene") && !x.at("final_scene").is_null()) {
+          // A shared result is untrusted: its scene is read as strictly as a repository's.
+          auto scene = format::scene_from_json(x.at("final_scene"), source);
+          if (!scene) return scene.error();
+          a.final_scene = std::move(*scene);
+        }
         if (x.contains("checks"))
           for (const auto& k : x.at("checks"))
             a.checks.push_back({k.at("expr").get<std::string>(), k.at("ok").get<bool>(), k.value("text", std::string())});

@@ -34,7 +34,6 @@ struct EvalOptions {
   int jobs = 0;                     // rollouts at once (0: the number of cores)
   std::string solutions_dir;        // code from DIR/<case>.py instead of the LLM
   double time_limit_sec = 120;      // per rollout
-  std::string pictures_dir;         // the end picture of each failing attempt: DIR/<case>-<seed>.png
   std::string skl_version;
   double price_input = -1, price_output = -1;  // USD per million tokens; < 0: unknown (no cost)
   // Called from the calling thread as each attempt is judged: it, and how many of how many are done.
@@ -56,8 +55,7 @@ struct EvalAttempt {
   std::int64_t prompt_tokens = 0, completion_tokens = 0;
   double llm_ms = 0, rollout_ms = 0;
   std::string prompt_sha;           // of the rendered actor prompt (empty with solutions)
-  std::string picture;              // the end picture (a failing attempt with pictures_dir)
-  format::Scene final_scene;
+  format::Scene final_scene;        // where the rollout ended (none without one), for pictures
 };
 
 struct EvalCaseSummary {
@@ -92,8 +90,9 @@ std::pair<double, double> wilson_interval(int k, int n);
 // Runs the suite. `ctx` gives the LLM (unused with solutions) and the runtime for parsing the
 // LLM's answers; `rollouts` runs the rollouts (another connection, so both can go on at once).
 // An ErrorKind::environment failure of the LLM stops the run with `stopped` set; Ctrl-C
-// (llm_interrupt_flag) stops it with `interrupted`; both keep what finished. Errors: a case id
-// not in the suite, a library branch that does not exist, a solutions folder that does not.
+// (llm_interrupt_flag, in both modes) stops it with `interrupted`; so does a runtime that fails
+// (`stopped`); all keep what finished. Errors, before anything runs: a case id not in the suite, a
+// library branch that does not exist, a solutions folder that does not.
 Result<EvalRun> run_eval(const Suite& suite, const EvalOptions& opts, TeachContext& ctx, runtime::Runtime& rollouts);
 
 format::Json to_json(const EvalRun& run);

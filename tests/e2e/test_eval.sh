@@ -17,7 +17,8 @@ equals "$(jq_ 'print(d["summary"]["outcomes"])')" "{'check-failed': $(jq_ 'print
   "every wrong solution runs and fails its checks"
 
 # ---- offline: the recorded cassette gives exactly what the scripted model's plan says ----------
-expect_ok skl eval tabletop-1 --replay "$EVAL/cassette.jsonl" --json
+# (whatever model is configured: a replay asks with the cassette's)
+SKL_LLM_MODEL=another-model expect_ok skl eval tabletop-1 --replay "$EVAL/cassette.jsonl" --json
 /usr/bin/python3 - "$EVAL/expected.json" "$SANDBOX/.out" <<'PY' || fail "the replayed rates differ from the plan"
 import json, sys
 got, want = json.load(open(sys.argv[2])), json.load(open(sys.argv[1]))
@@ -37,6 +38,11 @@ contains "$ERR" "blue_block_1"
 expect_rc 2 skl eval tabletop-1 --case no-such-case --solutions "$EVAL/reference"
 contains "$ERR" "suite tabletop-1 has no case 'no-such-case'"
 expect_rc 2 skl eval tabletop-1 --record a.jsonl --replay b.jsonl
+# A solution that is not text is that attempt's failure, not the run's.
+mkdir -p sols && printf 'say("\xe9")\n' >sols/zone-red-block.py && cp "$EVAL/reference/tower-2.py" sols/
+expect_ok skl eval tabletop-1 --case zone-red-block --case tower-2 --seeds 1 --solutions sols --json
+equals "$(jq_ 'print({c["id"]: c["outcomes"] for c in d["cases"]})')" "{'tower-2': {'pass': 1}, 'zone-red-block': {'no-code': 1}}" \
+  "a bad solution fails alone"
 expect_rc 2 skl eval --compare only-one.json
 
 # ---- live, against the scripted server -----------------------------------------------------------
@@ -107,6 +113,11 @@ contains "$OUT" "0/3 -> 1/3  +33 points"
 contains "$OUT" "total: 50% -> 60% (+10 points); 1 cases better, 0 worse"
 not_contains "$OUT" "tower-2"
 [ -s compare.html ] || fail "no comparison page"
+# Three results: each case under each, and a page with a bar per result.
+expect_ok skl eval --compare recorded.json better.json replayed.json --html three.html
+contains "$(tr -s ' ' <<<"$OUT")" "left-of-block 0/3 1/3 0/3"
+contains "$(tr -s ' ' <<<"$OUT")" "total 50% 60% 50%"
+equals "$(grep -c '<rect' three.html)" "12" "a bar per case and result"
 expect_rc 2 skl eval --compare recorded.json report.html
 contains "$ERR" "report.html"
 

@@ -105,10 +105,16 @@ TEST(EvalResult, ReadsBackAsWritten) {
   EvalRun r;
   r.suite = "s", r.suite_hash = std::string(64, 'a'), r.mode = "llm", r.model = "m1", r.provider = "replay";
   r.library = true, r.library_branch = "main", r.library_commit = std::string(40, 'b');
+  r.seeds = 2, r.stopped = "the service went away", r.actor_family_sha = std::string(64, 'c'), r.skl_version = "9.9";
+  r.price_input = 2.5, r.price_output = 10, r.started = "2026-12-18T00:00:00Z", r.interrupted = true;
   EvalAttempt a;
   a.case_id = "c1", a.seed = 3, a.outcome = "check-failed", a.reason = "in_zone does not hold", a.code = "say('x')\n";
   a.checks.push_back({"in_zone('a', 'z')", false, "a is 3 cm outside z"});
-  a.prompt_tokens = 10, a.completion_tokens = 5, a.llm_calls = 1;
+  a.prompt_tokens = 10, a.completion_tokens = 5, a.llm_calls = 1, a.llm_ms = 12.5, a.rollout_ms = 800.25;
+  a.prompt_sha = std::string(64, 'd'), a.error = "ValueError: x\n  at task.py line 2";
+  format::SceneObject obj;
+  obj.id = "a", obj.type = "block", obj.size = {0.04, 0.04, 0.04}, obj.position = {0.5, 0, 0.019};
+  a.final_scene.objects = {obj};
   EvalAttempt b = a;
   b.seed = 4, b.outcome = "pass", b.reason = "";
   r.attempts = {a, b};
@@ -125,6 +131,14 @@ TEST(EvalResult, ReadsBackAsWritten) {
   EXPECT_EQ(back->total.passed, 1);
   EXPECT_EQ(back->total.attempts, 2);
   EXPECT_EQ(to_json(*back).at("cases")[0].at("results"), to_json(r).at("cases")[0].at("results"));
+  // Every field but the summaries (recomputed from the attempts) reads back as written.
+  format::Json want = to_json(r), got = to_json(*back);
+  for (auto* j : {&want, &got}) {
+    j->erase("summary");
+    for (auto& c : j->at("cases")) c.erase("ci95"), c.erase("outcomes");
+  }
+  EXPECT_EQ(got, want);
+  EXPECT_NEAR(back->cost(), (20 * 2.5 + 10 * 10) / 1e6, 1e-12);
   EXPECT_EQ(back->cases[0].outcomes, (std::map<std::string, int>{{"check-failed", 1}, {"pass", 1}}));
   EXPECT_FALSE(eval_from_json(format::Json{{"kind", "other"}}, "x.json"));
   EXPECT_NE(eval_from_json(format::Json{{"kind", "skl-eval"}}, "x.json").error().message.find("x.json: not a result"), std::string::npos);
