@@ -264,8 +264,12 @@ Json to_json(const EvalRun& r) {
   Json cases = Json::array();
   for (const auto& s : r.cases) {
     Json results = Json::array();
+    std::int64_t case_in = 0, case_out = 0;
+    int case_calls = 0;
+    double case_llm_ms = 0;
     for (const auto& a : r.attempts) {
       if (a.case_id != s.id) continue;
+      case_in += a.prompt_tokens, case_out += a.completion_tokens, case_calls += a.llm_calls, case_llm_ms += a.llm_ms;
       Json checks = Json::array();
       for (const auto& c : a.checks) checks.push_back({{"expr", c.expr}, {"ok", c.ok}, {"text", c.text}});
       results.push_back({{"seed", a.seed}, {"outcome", a.outcome}, {"reason", a.reason}, {"error", a.error}, {"code", a.code},
@@ -276,6 +280,7 @@ Json to_json(const EvalRun& r) {
     }
     Json c = summary_json(s);
     c["id"] = s.id, c["kind"] = s.kind, c["instruction"] = s.instruction, c["results"] = results;
+    c["llm_calls"] = case_calls, c["prompt_tokens"] = case_in, c["completion_tokens"] = case_out, c["llm_ms"] = case_llm_ms;
     cases.push_back(c);
   }
   std::int64_t in = 0, out = 0;

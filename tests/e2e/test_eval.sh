@@ -15,6 +15,12 @@ expect_ok skl eval tabletop-1 --no-library --solutions "$EVAL/wrong" --json
 equals "$(jq_ 'print([c["id"] for c in d["cases"] if c["passed"] > 0])')" "[]" "wrong solutions that pass"
 equals "$(jq_ 'print(d["summary"]["outcomes"])')" "{'check-failed': $(jq_ 'print(d["summary"]["attempts"])')}" \
   "every wrong solution runs and fails its checks"
+# More wrong solutions (wrong-2/: a lopsided pyramid), and doing nothing at all: no check holds by itself.
+expect_ok skl eval tabletop-1 --no-library --solutions "$EVAL/wrong-2" --case pyramid-6 --json
+equals "$(jq_ 'print(d["summary"]["passed"], d["summary"]["attempts"])')" "0 3" "the lopsided pyramid"
+mkdir -p nothing && for f in "$EVAL"/reference/*.py; do echo 'say("nothing")' >"nothing/$(basename "$f")"; done
+expect_ok skl eval tabletop-1 --no-library --solutions nothing --seeds 1 --json
+equals "$(jq_ 'print([c["id"] for c in d["cases"] if c["passed"] > 0])')" "[]" "cases that pass when nothing is done"
 
 # ---- offline: the recorded cassette gives exactly what the scripted model's plan says ----------
 # (whatever model is configured: a replay asks with the cassette's)

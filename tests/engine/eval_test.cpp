@@ -137,6 +137,7 @@ TEST(EvalResult, ReadsBackAsWritten) {
     j->erase("summary");
     for (auto& c : j->at("cases")) c.erase("ci95"), c.erase("outcomes");
   }
+  EXPECT_EQ(got.at("cases")[0].at("prompt_tokens"), 20);  // per case: the sum of its attempts
   EXPECT_EQ(got, want);
   EXPECT_NEAR(back->cost(), (20 * 2.5 + 10 * 10) / 1e6, 1e-12);
   EXPECT_EQ(back->cases[0].outcomes, (std::map<std::string, int>{{"check-failed", 1}, {"pass", 1}}));
