@@ -37,7 +37,14 @@ struct EvalCliOptions {
   double time_limit = 120;
 };
 
-void on_sigint(int) { engine::llm_interrupt_flag().store(true); }
+// The first Ctrl-C stops starting attempts and lets those in flight finish; a second one quits at
+// once (the rollouts in flight die with skl-runtime's connection, nothing is printed).
+void on_sigint(int) {
+  if (engine::llm_interrupt_flag().exchange(true)) {
+    std::signal(SIGINT, SIG_DFL);
+    std::raise(SIGINT);
+  }
+}
 
 std::string pct(double r) {
   char b[16];
@@ -66,13 +73,15 @@ std::string describe(const engine::EvalRun& r) {
 std::string table(const engine::EvalRun& r) {
   size_t wi = 6, wk = 6;
   for (const auto& c : r.cases) wi = std::max(wi, c.id.size() + 2), wk = std::max(wk, c.kind.size() + 2);
-  std::string t = describe(r) + "\n" + pad("case", wi) + pad("kind", wk) + pad("passed", 9) + pad("rate", 7) + "95% interval\n";
-  auto line = [&](const std::string& id, const std::string& kind, const engine::EvalCaseSummary& s) {
+  std::string t = describe(r) + "\n" + pad("case", wi) + pad("kind", wk) + pad("passed", 9) + pad("rate", 7) +
+                  pad("95% interval", 15) + "failures\n";
+  auto line = [&](const std::string& id, const std::string& kind, const engine::EvalCaseSummary& s, bool failures) {
+    std::string f = failures ? outcomes_text(s.outcomes) : "none", interval = pct(s.lo) + " - " + pct(s.hi);
     return pad(id, wi) + pad(kind, wk) + pad(std::to_string(s.passed) + "/" + std::to_string(s.attempts), 9) + pad(pct(s.rate), 7) +
-           pct(s.lo) + " – " + pct(s.hi) + "\n";
+           (f == "none" ? interval : pad(interval, 15) + f) + "\n";
   };
-  for (const auto& c : r.cases) t += line(c.id, c.kind, c);
-  t += line("total", "", r.total);
+  for (const auto& c : r.cases) t += line(c.id, c.kind, c, true);
+  t += line("total", "", r.total, false);
   t += "failures by kind: " + outcomes_text(r.total.outcomes) + "\n";
   if (r.mode == "llm") {
     std::int64_t in = 0, out_t = 0;
