@@ -48,6 +48,7 @@ find_package(CLI11 2.0 REQUIRED)
 find_package(GTest REQUIRED)
 
 # One library per folder of the design card; cli/ links them into the single `skl` binary.
+include(${PROJECT_SOURCE_DIR}/scripts/Embed.cmake)
 add_subdirectory(repo_format)
 add_subdirectory(engine)
 add_subdirectory(sim)

@@ -1,11 +1,6 @@
 #include "cli/eval_report.h"
 
-#include <unistd.h>
-
 #include <cstdio>
-#include <cstdlib>
-#include <fstream>
-#include <iterator>
 #include <set>
 
 #include "sim/pictures.h"
@@ -50,18 +45,9 @@ std::string base64(const std::string& in) {
 // here, not read from a path a result file names: a shared result is untrusted.
 std::string picture_uri(const format::Scene& scene) {
   if (scene.objects.empty()) return "";
-  char tmpl[] = "/tmp/skl-eval-picture-XXXXXX";
-  int fd = ::mkstemp(tmpl);
-  if (fd < 0) return "";
-  ::close(fd);
-  std::string uri;
-  if (sim::write_picture(scene, sim::home_joints(), sim::View::perspective, tmpl)) {
-    std::ifstream f(tmpl, std::ios::binary);
-    std::string bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-    uri = "data:image/png;base64," + base64(bytes);
-  }
-  ::unlink(tmpl);
-  return uri;
+  auto png = sim::encode_png(sim::render(sim::frame_with_arm(scene, sim::home_joints()), sim::View::perspective));
+  if (!png) return "";
+  return "data:image/png;base64," + base64(std::string(png->begin(), png->end()));
 }
 
 std::string pct(double r) {

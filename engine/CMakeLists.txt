@@ -1,19 +1,7 @@
 # The suites shipped with skl (suites/<name>/<case>.json), embedded like the prompt templates.
-file(GLOB SKL_SUITE_PATHS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/suites/*/*.json)
-set(SKL_SUITE_FILES)
-foreach(p ${SKL_SUITE_PATHS})
-  file(RELATIVE_PATH rel ${PROJECT_SOURCE_DIR}/suites ${p})
-  list(APPEND SKL_SUITE_FILES ${rel})
-endforeach()
-list(SORT SKL_SUITE_FILES)
-string(REPLACE ";" "," SKL_SUITE_FILE_LIST "${SKL_SUITE_FILES}")
-set(SKL_SUITE_CPP ${CMAKE_CURRENT_BINARY_DIR}/suites.cpp)
-add_custom_command(OUTPUT ${SKL_SUITE_CPP}
-  COMMAND ${CMAKE_COMMAND} -DDIR=${PROJECT_SOURCE_DIR}/suites -DOUT=${SKL_SUITE_CPP}
-          -DFILES=${SKL_SUITE_FILE_LIST} -DHEADER=engine/eval/builtin_suites.h -DNAMESPACE=skl::engine
-          -DTYPE=EmbeddedSuiteFile -DFUNCTION=embedded_suite_files -P ${PROJECT_SOURCE_DIR}/scripts/embed_files.cmake
-  DEPENDS ${SKL_SUITE_PATHS} ${PROJECT_SOURCE_DIR}/scripts/embed_files.cmake
-  COMMENT "Embedding suites/" VERBATIM)
+skl_glob_relative(SKL_SUITE_FILES ${PROJECT_SOURCE_DIR}/suites ${PROJECT_SOURCE_DIR}/suites/*/*.json)
+skl_embed_files(SKL_SUITE_CPP suites DIR ${PROJECT_SOURCE_DIR}/suites HEADER engine/eval/builtin_suites.h
+                NAMESPACE skl::engine TYPE EmbeddedSuiteFile FUNCTION embedded_suite_files FILES ${SKL_SUITE_FILES})
 
 add_library(skl_engine STATIC
   git.cpp lock.cpp repo.cpp oplog.cpp workdir.cpp index.cpp skills.cpp merge.cpp status.cpp history.cpp fsck.cpp

@@ -14,18 +14,8 @@ target_link_libraries(skl_runtime PUBLIC skl_sim skl_repo_format)
 # runtime/python/*.py, in load order (imports first), compiled into skl-runtime.
 set(SKL_PY_FILES skl_policy.py skl_parsing.py utils/__init__.py utils/core_types.py utils/core_primitives.py
                  skl_runner.py skl_capread.py)
-set(SKL_PY_DEPS)
-foreach(f ${SKL_PY_FILES})
-  list(APPEND SKL_PY_DEPS ${CMAKE_CURRENT_SOURCE_DIR}/python/${f})
-endforeach()
-set(SKL_PY_CPP ${CMAKE_CURRENT_BINARY_DIR}/python_sources.cpp)
-string(REPLACE ";" "," SKL_PY_FILE_LIST "${SKL_PY_FILES}")
-add_custom_command(OUTPUT ${SKL_PY_CPP}
-  COMMAND ${CMAKE_COMMAND} -DDIR=${CMAKE_CURRENT_SOURCE_DIR}/python -DOUT=${SKL_PY_CPP}
-          -DFILES=${SKL_PY_FILE_LIST} -DHEADER=runtime/python_sources.h -DNAMESPACE=skl::runtime
-          -DTYPE=EmbeddedSource -DFUNCTION=embedded_python_sources -P ${PROJECT_SOURCE_DIR}/scripts/embed_files.cmake
-  DEPENDS ${SKL_PY_DEPS} ${PROJECT_SOURCE_DIR}/scripts/embed_files.cmake
-  COMMENT "Embedding runtime/python" VERBATIM)
+skl_embed_files(SKL_PY_CPP python_sources DIR ${CMAKE_CURRENT_SOURCE_DIR}/python HEADER runtime/python_sources.h
+                NAMESPACE skl::runtime TYPE EmbeddedSource FUNCTION embedded_python_sources FILES ${SKL_PY_FILES})
 
 add_executable(skl-runtime zygote.cpp bindings.cpp sandbox.cpp protocol.cpp world_link.cpp ${SKL_PY_CPP})
 target_include_directories(skl-runtime PRIVATE ${PROJECT_SOURCE_DIR})

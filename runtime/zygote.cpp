@@ -20,6 +20,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <initializer_list>
 #include <cerrno>
 #include <chrono>
 #include <cstdio>
@@ -584,15 +585,7 @@ class Zygote {
     pid_t parent = ::getpid();
     pid_t pid = ::fork();
     if (pid == 0) {
-      PyOS_AfterFork_Child();
-      ::prctl(PR_SET_PDEATHSIG, SIGKILL);
-      if (::getppid() != parent) std::_Exit(73);
-      ::setpgid(0, 0);
-      int out = ::fcntl(rp[1], F_DUPFD, 100), devnull = ::open("/dev/null", O_RDWR);
-      if (out < 0 || devnull < 0) std::_Exit(75);
-      ::dup2(devnull, 0), ::dup2(devnull, 1), ::dup2(devnull, 2), ::dup2(out, 3);
-      ::syscall(SYS_close_range, 4u, ~0u, 0u);
-      if (::chdir(scratch.c_str()) != 0) std::_Exit(74);
+      become_child(parent, {rp[1]}, scratch);  // the reply pipe on fd 3
       ::signal(SIGXFSZ, SIG_IGN);
       sandbox::ChildLimits limits;
       limits.address_space_bytes = m_base_vsize + (1ull << 30);
@@ -665,6 +658,25 @@ class Zygote {
     respond({{"id", id}, {"result", reply["result"]}});
   }
 
+  // In a child just forked from the zygote (`parent`): Python's after-fork work, death with the
+  // zygote, its own process group, /dev/null on 0-2, `fds` on 3, 4, … in order and every other
+  // descriptor closed, the scratch directory as its working directory. Exits on failure.
+  static void become_child(pid_t parent, std::initializer_list<int> fds, const std::string& scratch) {
+    PyOS_AfterFork_Child();
+    ::prctl(PR_SET_PDEATHSIG, SIGKILL);
+    if (::getppid() != parent) std::_Exit(73);
+    ::setpgid(0, 0);
+    // Move the ends out of the way first: dup2 onto a low number could clobber another.
+    std::vector<int> high;
+    for (int fd : fds) high.push_back(::fcntl(fd, F_DUPFD, 100));
+    int devnull = ::open("/dev/null", O_RDWR);
+    if (devnull < 0 || std::find(high.begin(), high.end(), -1) != high.end()) std::_Exit(75);
+    ::dup2(devnull, 0), ::dup2(devnull, 1), ::dup2(devnull, 2);
+    for (size_t i = 0; i < high.size(); ++i) ::dup2(high[i], static_cast<int>(3 + i));
+    ::syscall(SYS_close_range, static_cast<unsigned>(3 + high.size()), ~0u, 0u);
+    if (::chdir(scratch.c_str()) != 0) std::_Exit(74);
+  }
+
   // A forked child, set up up to the point where it needs its request: std fds, pipes, its
   // scratch directory, Python's after-fork work, and a warm-up run of the runner (which copies
   // the pages a rollout touches, the main cost of a fresh fork on this machine). One spare waits
@@ -693,18 +705,7 @@ class Zygote {
     sp.forked_ms = now_ms();
     pid_t pid = ::fork();
     if (pid == 0) {
-      PyOS_AfterFork_Child();
-      ::prctl(PR_SET_PDEATHSIG, SIGKILL);
-      if (::getppid() != parent) std::_Exit(73);
-      ::setpgid(0, 0);
-      // Move the pipe ends out of the way first: dup2 onto a low number could clobber another.
-      int result_w = ::fcntl(rp[1], F_DUPFD, 100), fault_w = ::fcntl(fp[1], F_DUPFD, 100),
-          request_r = ::fcntl(qp[0], F_DUPFD, 100), devnull = ::open("/dev/null", O_RDWR);
-      if (result_w < 0 || fault_w < 0 || request_r < 0 || devnull < 0) std::_Exit(75);
-      ::dup2(devnull, 0), ::dup2(devnull, 1), ::dup2(devnull, 2);
-      ::dup2(result_w, 3), ::dup2(fault_w, 4), ::dup2(request_r, 5);
-      ::syscall(SYS_close_range, 6u, ~0u, 0u);
-      if (::chdir(sp.scratch.c_str()) != 0) std::_Exit(74);
+      become_child(parent, {rp[1], fp[1], qp[0]}, sp.scratch);  // result 3, fault 4, request 5
       child_main(sp.scratch, sp.forked_ms);
     }
     PyOS_AfterFork_Parent();

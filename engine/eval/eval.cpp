@@ -35,25 +35,26 @@ void add_calls(EvalAttempt& a, const Json& transcript) {
   }
 }
 
-void summarise(EvalRun& run, const Suite& suite, const std::vector<const EvalCase*>& scope) {
-  run.cases.clear();
+// Each case's counts, rate and interval, and the total's, from run.attempts (run.cases name the
+// cases, in order).
+void summarise(EvalRun& run) {
   run.total = {};
-  for (const EvalCase* c : scope) {
-    EvalCaseSummary s;
-    s.id = c->id, s.kind = c->kind, s.instruction = c->instruction;
+  for (auto& s : run.cases) {
+    s.attempts = s.passed = 0;
+    s.outcomes.clear();
     for (const auto& a : run.attempts)
-      if (a.case_id == c->id) {
+      if (a.case_id == s.id) {
         ++s.attempts, ++run.total.attempts;
         s.passed += a.outcome == "pass", run.total.passed += a.outcome == "pass";
         ++s.outcomes[a.outcome], ++run.total.outcomes[a.outcome];
       }
+  }
+  auto rate = [](EvalCaseSummary& s) {
     s.rate = s.attempts ? static_cast<double>(s.passed) / s.attempts : 0;
     std::tie(s.lo, s.hi) = wilson_interval(s.passed, s.attempts);
-    run.cases.push_back(std::move(s));
-  }
-  run.total.rate = run.total.attempts ? static_cast<double>(run.total.passed) / run.total.attempts : 0;
-  std::tie(run.total.lo, run.total.hi) = wilson_interval(run.total.passed, run.total.attempts);
-  (void)suite;
+  };
+  rate(run.total);
+  for (auto& s : run.cases) rate(s);
 }
 
 // The rollout's verdict on an attempt.
@@ -251,7 +252,12 @@ Result<EvalRun> run_eval(const Suite& suite, const EvalOptions& o, TeachContext&
   }
   for (auto& d : done)
     if (d) run.attempts.push_back(std::move(*d));
-  summarise(run, suite, scope);
+  for (const EvalCase* c : scope) {
+    EvalCaseSummary cs;
+    cs.id = c->id, cs.kind = c->kind, cs.instruction = c->instruction;
+    run.cases.push_back(std::move(cs));
+  }
+  summarise(run);
   run.wall_ms = ms_since(t0);
   for (const auto& a : run.attempts) run.llm_ms += a.llm_ms;
   run.skl_ms = std::max(0.0, run.wall_ms - run.llm_ms);
@@ -362,19 +368,11 @@ Result<EvalRun> eval_from_json(const Json& j, const std::string& source) {
         if (x.contains("checks"))
           for (const auto& k : x.at("checks"))
             a.checks.push_back({k.at("expr").get<std::string>(), k.at("ok").get<bool>(), k.value("text", std::string())});
-        ++s.attempts;
-        s.passed += a.outcome == "pass";
-        ++s.outcomes[a.outcome];
         r.attempts.push_back(std::move(a));
       }
-      s.rate = s.attempts ? static_cast<double>(s.passed) / s.attempts : 0;
-      std::tie(s.lo, s.hi) = wilson_interval(s.passed, s.attempts);
-      r.total.attempts += s.attempts, r.total.passed += s.passed;
-      for (const auto& [k, v] : s.outcomes) r.total.outcomes[k] += v;
       r.cases.push_back(std::move(s));
     }
-    r.total.rate = r.total.attempts ? static_cast<double>(r.total.passed) / r.total.attempts : 0;
-    std::tie(r.total.lo, r.total.hi) = wilson_interval(r.total.passed, r.total.attempts);
+    summarise(r);
     const Json& sum = j.at("summary");
     r.wall_ms = sum.value("wall_ms", 0.0), r.llm_ms = sum.value("llm_ms", 0.0), r.skl_ms = sum.value("skl_ms", 0.0);
   } catch (const Json::exception& e) {
