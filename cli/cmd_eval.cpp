@@ -66,7 +66,7 @@ std::string outcomes_text(const std::map<std::string, int>& m) {
 
 std::string describe(const engine::EvalRun& r) {
   std::string who = r.mode == "solutions" ? "hand-written solutions" : "model " + (r.model.empty() ? std::string("(none)") : r.model) + " (" + r.provider + ")";
-  std::string lib = r.library ? "library " + r.library_branch + "@" + r.library_commit.substr(0, 10) : "primitives only (no library)";
+  std::string lib = r.library ? "library " + r.library_rev + "@" + r.library_commit.substr(0, 10) : "primitives only (no library)";
   return "suite " + r.suite + " (" + std::to_string(r.cases.size()) + " cases, sha256 " + r.suite_hash.substr(0, 12) + "), " + who + ", " + lib;
 }
 
@@ -285,7 +285,7 @@ int run_eval_cmd(const EvalCliOptions& o) {
     } else {
       repo.emplace(std::move(*r));
       eo.library = &*repo;
-      eo.branch = o.library;
+      eo.rev = o.library;
     }
   }
   std::optional<engine::LlmClient> llm;
@@ -354,8 +354,8 @@ void setup_eval(CLI::App& app) {
                           run_eval_cmd);
   cmd->add_option("SUITE", o->suite, "A folder of case files, or a suite shipped with skl (tabletop-1)");
   cmd->add_option("--model", o->model, "The chat model (default: llm.model; with --replay, the cassette's)")->type_name("M");
-  auto* lib = cmd->add_option("--library", o->library, "Retrieve skills and examples from this branch (default: the current one)")
-                  ->type_name("BRANCH");
+  auto* lib = cmd->add_option("--library", o->library, "Retrieve skills and examples at this revision: a branch, tag or commit (default: the current branch)")
+                  ->type_name("REV");
   cmd->add_flag("--no-library", o->no_library, "Primitives only: no skills, no examples (the ablation)")->excludes(lib);
   cmd->add_option("--seeds", o->seeds, "Only the first K seeds of each case (default: all)")->type_name("K")->check(CLI::Range(1, 100));
   cmd->add_option("--case", o->cases, "Only this case (repeatable)")->type_name("ID");

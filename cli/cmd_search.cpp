@@ -110,7 +110,8 @@ int run_search(const SearchOptions& o) {
   }
   print_warnings(*repo);
   for (const auto& n : res->notes) warn(n);
-  std::string branch = res->ref.substr(std::string("refs/heads/").size());
+  // A branch by its name; any other revision as the commit it names ("commit 1a2b3c4d5e").
+  std::string branch = res->ref.rfind("refs/heads/", 0) == 0 ? res->ref.substr(11) : "commit " + res->ref.substr(7, 10);
   if (res->embedded)
     note("embedded " + std::to_string(res->embedded) + " record" + (res->embedded == 1 ? "" : "s") + " with " +
          embedder->model + " (stored in the index)");
@@ -119,7 +120,7 @@ int run_search(const SearchOptions& o) {
     format::Json tasks = format::Json::array(), skills = format::Json::array();
     for (const auto& h : res->tasks) tasks.push_back(hit_json(h));
     for (const auto& h : res->skills) skills.push_back(hit_json(h));
-    format::Json j = {{"branch", branch},        {"backend", res->backend}, {"instruction", o.instruction},
+    format::Json j = {{"branch", branch},        {"ref", res->ref},        {"backend", res->backend}, {"instruction", o.instruction},
                       {"hint", o.hint},          {"k", o.k},                {"tasks", tasks},
                       {"skills", skills},        {"notes", res->notes},     {"task_count", res->task_count},
                       {"skill_count", res->skill_count}, {"embedded", res->embedded},
@@ -148,7 +149,8 @@ void setup_search(CLI::App& app) {
                   "blocks\"): these are always included")
       ->type_name("TEXT")
       ->check(utf8_text());
-  cmd->add_option("--branch", o->branch, "Search this branch instead of the current one")->type_name("NAME");
+  cmd->add_option("--branch", o->branch, "Search this branch, or the commit any other revision names, instead of the current branch")
+      ->type_name("REV");
   auto* skills_only = cmd->add_flag("--skills-only", o->skills_only, "Search the skills only");
   auto* tasks_only = cmd->add_flag("--tasks-only", o->tasks_only, "Search the accepted tasks only");
   skills_only->excludes(tasks_only);

@@ -58,7 +58,7 @@ std::string pct(double r) {
 
 std::string label(const engine::EvalRun& r) {
   std::string m = r.mode == "solutions" ? "solutions" : (r.model.empty() ? "(no model)" : r.model);
-  return m + (r.library ? " + library " + r.library_branch + "@" + r.library_commit.substr(0, 7) : ", primitives only");
+  return m + (r.library ? " + library " + r.library_rev + "@" + r.library_commit.substr(0, 7) : ", primitives only");
 }
 
 // Distinct hues; past these, results are told apart by their order in the legend.

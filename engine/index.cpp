@@ -27,6 +27,11 @@ bool indexed_ref(const std::string& name) {
          name.rfind("refs/skl/sessions/", 0) == 0;
 }
 bool reach_ref(const std::string& name) { return name.rfind("refs/heads/", 0) == 0; }
+// A commit no branch names, indexed on demand (Index::pin_commit) under a name no git ref can
+// have; update() leaves these rows alone, and dump() leaves them out (they are a cache).
+constexpr const char* k_pinned_prefix = "commit:";
+bool pinned_ref(const std::string& name) { return name.rfind(k_pinned_prefix, 0) == 0; }
+constexpr size_t k_max_pinned = 4;
 
 using sqlite::exec;
 using sqlite::SqliteError;
@@ -475,7 +480,8 @@ void Index::update() {
     std::map<std::string, std::string> indexed;
     {
       Stmt s(m_db, "SELECT name, oid FROM refs");
-      while (s.step()) indexed[s.text(0)] = s.text(1);
+      while (s.step())
+        if (!pinned_ref(s.text(0))) indexed[s.text(0)] = s.text(1);
     }
     if (current == indexed) return;
 
@@ -485,7 +491,8 @@ void Index::update() {
       indexed.clear();
       {
         Stmt s(m_db, "SELECT name, oid FROM refs");
-        while (s.step()) indexed[s.text(0)] = s.text(1);
+        while (s.step())
+          if (!pinned_ref(s.text(0))) indexed[s.text(0)] = s.text(1);
       }
       std::vector<std::string> tips, hide;
       for (const auto& [name, oid] : current)
@@ -784,6 +791,43 @@ void Index::update_tip_state(const std::string& ref, const std::string& tip) {
   up.bind(1, ref).bind(2, skills_tree).bind(3, tasks_tree).run();
 }
 
+std::string Index::pin_commit(const std::string& oid) {
+  open_or_create();
+  std::string name = k_pinned_prefix + oid;
+  {
+    Stmt s(m_db, "SELECT 1 FROM refs WHERE name = ?1");
+    s.bind(1, name);
+    if (s.step()) return name;
+  }
+  exec(m_db, "BEGIN IMMEDIATE");
+  try {
+    // Another process may have pinned it while we waited; the oldest pins make room.
+    std::vector<std::string> pinned;
+    bool there = false;
+    {
+      Stmt s(m_db, "SELECT name FROM refs WHERE name LIKE 'commit:%' ORDER BY length");
+      while (s.step()) {
+        there = there || s.text(0) == name;
+        pinned.push_back(s.text(0));
+      }
+    }
+    if (!there) {
+      for (size_t i = 0; i + k_max_pinned <= pinned.size(); ++i) drop_ref(pinned[i]);
+      // A pin has no reach rows; its length is the order it was pinned in, the oldest first.
+      Stmt ins(m_db,
+               "INSERT INTO refs(name, oid, length, skills_tree, tasks_tree) SELECT ?1, ?2, coalesce(max(length), 0) + 1, '', '' "
+               "FROM refs WHERE name LIKE 'commit:%'");
+      ins.bind(1, name).bind(2, oid).run();
+      update_tip_state(name, oid);
+    }
+    exec(m_db, "COMMIT");
+  } catch (...) {
+    sqlite3_exec(m_db, "ROLLBACK", nullptr, nullptr, nullptr);
+    throw;
+  }
+  return name;
+}
+
 void Index::drop_ref(const std::string& ref) {
   RetrievalTables retrieval(m_db);
   retrieval.clear_tasks(ref);
@@ -803,6 +847,7 @@ std::string Index::dump() {
     out << "## " << title << "\n";
     Stmt s(m_db, sql);
     while (s.step()) {
+      if (pinned_ref(s.text(0))) continue;
       for (int i = 0; i < cols; ++i) out << (i ? "\t" : "") << s.text(i);
       out << "\n";
     }

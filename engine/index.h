@@ -68,6 +68,10 @@ class Index {
   std::string dump();
   // The commit the index was built from for a ref (empty when not indexed).
   std::string built_from(const std::string& ref);
+  // Indexes the skills and tasks of a commit that need not be any branch's tip (skl eval --library
+  // REV) and returns the name to query them under ("commit:<hex>"). Kept until a few newer pins
+  // replace it; left out of dump(), so an index with pins equals a rebuild.
+  std::string pin_commit(const std::string& oid);
 
   std::vector<LogRow> log(const LogQuery& q);
   std::vector<VersionRow> versions(const std::string& ref, const std::string& skill_id);

@@ -27,6 +27,7 @@
 #include "engine/index.h"
 #include "engine/repo_impl.h"
 #include "engine/sqlite.h"
+#include "engine/tasks.h"
 
 namespace skl::engine {
 namespace {
@@ -1151,27 +1152,32 @@ Retriever::~Retriever() = default;
 Result<RetrievalResult> Retriever::search(const std::string& ref, const RetrievalQuery& q) { return m_impl->search(ref, q); }
 
 static Result<RetrievalResult> search_once(Repo& repo, const RetrievalQuery& q, const std::optional<Embedder>& embedder,
-                                           const std::string& branch);
+                                           const std::string& rev);
 
 Result<RetrievalResult> search(Repo& repo, const RetrievalQuery& q, const std::optional<Embedder>& embedder,
-                               const std::string& branch) {
+                               const std::string& rev) {
   std::optional<Result<RetrievalResult>> out;
-  with_index_repair(repo.impl(), [&] { out.emplace(search_once(repo, q, embedder, branch)); });
+  with_index_repair(repo.impl(), [&] { out.emplace(search_once(repo, q, embedder, rev)); });
   return std::move(*out);
 }
 
 static Result<RetrievalResult> search_once(Repo& repo, const RetrievalQuery& q, const std::optional<Embedder>& embedder,
-                                           const std::string& branch) {
+                                           const std::string& rev) {
   RepoImpl& r = repo.impl();
-  std::string ref;
-  if (branch.empty()) {
+  std::string ref, pin;
+  if (rev.empty()) {
     SKL_TRY(std::string b, r.head_branch_ref());
     ref = b;
+  } else if (r.ref_target("refs/heads/" + rev)) {
+    ref = "refs/heads/" + rev;
   } else {
-    ref = "refs/heads/" + branch;
-    if (!r.ref_target(ref)) return Error::not_found("no branch named '" + branch + "'", "run 'skl branch' to list the branches");
+    // Any other revision (a tag, a commit, main~3) is indexed on its own, not through a branch.
+    auto commit = resolve_commit(repo, rev);
+    if (!commit) return Error::not_found("no branch or commit '" + rev + "'", "run 'skl branch' to list the branches");
+    pin = *commit;
   }
   Index& index = r.updated_index();
+  if (!pin.empty()) ref = index.pin_commit(pin);
   // One search: the in-memory BM25 copy and the int8 matrix cost more to build than they save
   // on a single query (bench/retrieval/README.md); a long-lived Retriever uses them.
   RetrieverOptions one_shot;

@@ -98,12 +98,13 @@ class Retriever {
   std::unique_ptr<Impl> m_impl;
 };
 
-// Searches `branch` (empty: the current branch) of the repository after bringing its index up to
-// date, once: with a Retriever that builds no in-memory copies but the embedding matrix (keep a
-// Retriever to search many times). Errors: no such branch, a detached HEAD, an invalid query, the
-// embedding function's error.
+// Searches `rev` (empty: the current branch; a branch's name: its tip as the index follows it; any
+// other revision: that commit, indexed on demand and reported as ref "commit:<hex>") after bringing
+// the index up to date, once: with a Retriever that builds no in-memory copies but the embedding
+// matrix (keep a Retriever to search many times). Errors: no such revision, a detached HEAD, an
+// invalid query, the embedding function's error.
 Result<RetrievalResult> search(Repo& repo, const RetrievalQuery& q, const std::optional<Embedder>& embedder = std::nullopt,
-                               const std::string& branch = "");
+                               const std::string& rev = "");
 
 // ---- used by the index (engine/index.cpp) and the benchmark ----------------------------------
 

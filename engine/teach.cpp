@@ -933,7 +933,7 @@ Result<CommitResult> abandon(Repo& repo, const std::string& note) {
 
 std::string code_error_text(const runtime::CodeError& e) { return error_paragraph(e); }
 
-Result<ActorAnswer> actor_code(Repo* library, const std::string& branch, TeachContext& ctx, const std::string& instruction,
+Result<ActorAnswer> actor_code(Repo* library, const std::string& rev, TeachContext& ctx, const std::string& instruction,
                                const format::Scene& scene, const std::string& hint_text) {
   if (instruction.find_first_not_of(" \t\n") == std::string::npos) return Error::invalid("an instruction is needed");
   ActorAnswer out;
@@ -941,13 +941,13 @@ Result<ActorAnswer> actor_code(Repo* library, const std::string& branch, TeachCo
   std::vector<prompts::Example> ex;
   if (library) {
     Repo& repo = *library;
-    SKL_TRY(out.commit, resolve_commit(repo, branch.empty() ? "" : "refs/heads/" + branch));
+    SKL_TRY(out.commit, resolve_commit(repo, rev));
     SKL_TRY(auto sources, skill_sources(repo, out.commit));
     RetrievalQuery q;
     q.text = instruction;
     q.hint = hint_text;
     q.k = 5;
-    SKL_TRY(RetrievalResult found, search(repo, q, std::nullopt, branch));
+    SKL_TRY(RetrievalResult found, search(repo, q, std::nullopt, rev));
     // The retrieved skills, and the skills those call (the code may need them too).
     std::vector<std::string> offered;
     for (const auto& h : found.skills) offered.push_back(h.text);

@@ -152,8 +152,8 @@ Result<CommitResult> save_scene(Repo& repo, const std::string& name, const forma
 // asks for flat task code (the actor prompt, one re-ask), rolls it out. Nothing is committed;
 // save_run records a good result as an accepted task of the first skill the code calls.
 // The actor's task code for an instruction on a scene (SPEC §3: the prompt `skl run` uses), with
-// the skills and examples retrieved from `library` at the tip of `branch` (empty: the current
-// branch), or primitives only when `library` is null. One LLM call and at most one re-ask. An
+// the skills and examples retrieved from `library` at `rev` (a branch's tip, any other revision's
+// commit; empty: the current branch), or primitives only when `library` is null. One LLM call and at most one re-ask. An
 // answer that holds no usable code even then is no error: `problem` says why, `code` is empty.
 struct ActorAnswer {
   std::string code, model, prompt_sha, family_sha;  // prompt_sha: of the rendered prompt; family: of the templates
@@ -163,7 +163,7 @@ struct ActorAnswer {
   std::vector<SkillSource> skills;                   // every skill of the library, for the rollout
   format::Json transcript;                           // rendered prompt, answers, re-asks, call records
 };
-Result<ActorAnswer> actor_code(Repo* library, const std::string& branch, TeachContext& ctx, const std::string& instruction,
+Result<ActorAnswer> actor_code(Repo* library, const std::string& rev, TeachContext& ctx, const std::string& instruction,
                                const format::Scene& scene, const std::string& hint = "");
 
 // A rollout's code error as people read it: the kind or type, the message, and the frames in skill

@@ -128,14 +128,15 @@ Result<EvalRun> run_eval(const Suite& suite, const EvalOptions& o, TeachContext&
   std::vector<SkillSource> library_skills;
   if (o.library) {
     run.library = true;
-    run.library_branch = o.branch;
-    if (!o.branch.empty() && !o.library->impl().ref_target("refs/heads/" + o.branch))
-      return Error::not_found("no branch named '" + o.branch + "'", "run 'skl branch' to list the branches");
-    if (o.branch.empty()) {
+    run.library_rev = o.rev;
+    if (o.rev.empty()) {
       SKL_TRY(std::string b, o.library->impl().head_branch_ref());
-      run.library_branch = b.substr(std::string("refs/heads/").size());
+      run.library_rev = b.substr(std::string("refs/heads/").size());
     }
-    SKL_TRY(run.library_commit, resolve_commit(*o.library, "refs/heads/" + run.library_branch));
+    // Resolved once: every attempt retrieves from this commit, even if the branch moves meanwhile.
+    auto commit = resolve_commit(*o.library, run.library_rev);
+    if (!commit) return Error::not_found("no branch or commit '" + run.library_rev + "' in the library", "run 'skl branch' to list the branches, 'skl log' for commits");
+    run.library_commit = *commit;
     SKL_TRY(library_skills, skill_sources(*o.library, run.library_commit));
   }
   if (auto fam = prompts::render("actor", {{"skills", ""}, {"examples", ""}, {"scene", ""}, {"hint", ""}, {"instruction", "x"}}))
@@ -193,7 +194,7 @@ Result<EvalRun> run_eval(const Suite& suite, const EvalOptions& o, TeachContext&
         }
         a.code = *code;
       } else {
-        auto answer = actor_code(o.library, run.library_branch, ctx, w.c->instruction, *scene);
+        auto answer = actor_code(o.library, run.library_commit, ctx, w.c->instruction, *scene);
         if (!answer) {
           const Error& e = answer.error();
           if (e.kind == ErrorKind::failed && e.message == "interrupted") {
@@ -302,7 +303,7 @@ Json to_json(const EvalRun& r) {
           {"mode", r.mode},
           {"model", r.model},
           {"provider", r.provider},
-          {"library", r.library ? Json{{"branch", r.library_branch}, {"commit", r.library_commit}} : Json(nullptr)},
+          {"library", r.library ? Json{{"rev", r.library_rev}, {"commit", r.library_commit}} : Json(nullptr)},
           {"actor_prompt_sha256", r.actor_family_sha},
           {"skl_version", r.skl_version},
           {"started", r.started},
@@ -328,7 +329,8 @@ Result<EvalRun> eval_from_json(const Json& j, const std::string& source) {
     r.provider = j.value("provider", std::string());
     if (j.at("library").is_object()) {
       r.library = true;
-      r.library_branch = j.at("library").at("branch").get<std::string>();
+      const Json& lib = j.at("library");  // "branch": results of skl before --library took any revision
+      r.library_rev = lib.contains("rev") ? lib.at("rev").get<std::string>() : lib.at("branch").get<std::string>();
       r.library_commit = j.at("library").at("commit").get<std::string>();
     }
     r.skl_version = j.value("skl_version", std::string());

@@ -28,7 +28,7 @@ namespace skl::engine {
 
 struct EvalOptions {
   Repo* library = nullptr;          // null: primitives only (the ablation --no-library)
-  std::string branch;               // the library's branch (empty: the current one)
+  std::string rev;                  // the library's revision: a branch, tag or commit (empty: the current branch)
   int seeds = 0;                    // the first K seeds of each case (0: all of them)
   std::vector<std::string> cases;   // only these case ids (empty: every case)
   int jobs = 0;                     // rollouts at once (0: the number of cores)
@@ -70,7 +70,7 @@ struct EvalRun {
   std::string mode;                 // llm | solutions
   std::string model, provider;      // empty with solutions
   bool library = false;
-  std::string library_branch, library_commit;
+  std::string library_rev, library_commit;  // the revision as asked (or the current branch's name), its commit
   std::string actor_family_sha;     // SHA-256 of the actor prompt's templates
   std::string skl_version, started;
   int seeds = 0;                    // EvalOptions::seeds

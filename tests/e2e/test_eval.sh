@@ -129,6 +129,9 @@ contains "$ERR" "report.html"
 
 # The library and its ablation: with --library the prompt offers the repository's skill, without
 # it not; the result names the library's commit.
+cat >llm/script.json <<JSON
+{"steps": [{"match": $(INSTR zone-red-block), "content": $(fence "$EVAL/reference/zone-red-block.py"), "repeat": 10}]}
+JSON
 start_llm_server "$SANDBOX/llm"
 export SKL_LLM_BASE_URL="$LLM_URL"
 new_repo lib
@@ -142,8 +145,23 @@ contains "$(cat "$SANDBOX/llm/requests.jsonl")" "def put_red_in_zone"
 expect_ok skl eval "$SANDBOX/mini" --case zone-red-block --seeds 1 --no-library --json
 equals "$(jq_ 'print(d["library"])')" "None" "no library"
 not_contains "$(cat "$SANDBOX/llm/requests.jsonl")" "def put_red_in_zone"
+# --library REV: any revision, resolved once; its skills, not the branch's now.
+git tag lib-v1
+printf 'def put_blue_in_zone(zone):\n    """Put the blue block in the zone."""\n    pass\n' >"$SANDBOX/h2.py"
+expect_ok skl propose put_blue_in_zone --header "$SANDBOX/h2.py"
+for rev in lib-v1 HEAD~1 "$(git rev-parse --short HEAD~1)"; do
+  : >"$SANDBOX/llm/requests.jsonl"
+  expect_ok skl eval "$SANDBOX/mini" --case zone-red-block --seeds 1 --library "$rev" --json
+  equals "$(jq_ 'print(d["library"]["commit"], d["library"]["rev"])')" "$(git rev-parse lib-v1) $rev" "the revision's commit"
+  contains "$(cat "$SANDBOX/llm/requests.jsonl")" "def put_red_in_zone"
+  not_contains "$(cat "$SANDBOX/llm/requests.jsonl")" "put_blue_in_zone"
+done
+: >"$SANDBOX/llm/requests.jsonl"
+expect_ok skl eval "$SANDBOX/mini" --case zone-red-block --seeds 1 --library main --json
+equals "$(jq_ 'print(d["library"]["commit"], d["library"]["rev"])')" "$(git rev-parse HEAD) main" "the branch's tip"
+contains "$(cat "$SANDBOX/llm/requests.jsonl")" "put_blue_in_zone"
 expect_rc 2 skl eval "$SANDBOX/mini" --library no-such-branch --seeds 1
-contains "$ERR" "no branch named 'no-such-branch'"
+contains "$ERR" "no branch or commit 'no-such-branch'"
 cd "$SANDBOX"
 
 # Ctrl-C: the attempts that finished are printed, exit 130.

@@ -104,7 +104,7 @@ TEST(EvalResult, WilsonInterval) {
 TEST(EvalResult, ReadsBackAsWritten) {
   EvalRun r;
   r.suite = "s", r.suite_hash = std::string(64, 'a'), r.mode = "llm", r.model = "m1", r.provider = "replay";
-  r.library = true, r.library_branch = "main", r.library_commit = std::string(40, 'b');
+  r.library = true, r.library_rev = "main", r.library_commit = std::string(40, 'b');
   r.seeds = 2, r.stopped = "the service went away", r.actor_family_sha = std::string(64, 'c'), r.skl_version = "9.9";
   r.price_input = 2.5, r.price_output = 10, r.started = "2026-12-18T00:00:00Z", r.interrupted = true;
   EvalAttempt a;

@@ -9,6 +9,8 @@
 #include <random>
 
 #include "engine/merge.h"
+#include "engine/sqlite.h"
+#include "engine/tasks.h"
 #include "tests/engine/fixture.h"
 
 namespace skl::engine {
@@ -224,6 +226,49 @@ TEST_F(RetrievalTest, OnlyTheWantedKindsAndOnlyTheBranch) {
   auto on_main = must(search(repo(), {"wooden tower", "", 10, true, true}, std::nullopt, "main"));
   EXPECT_TRUE(on_main.tasks.empty());
   EXPECT_TRUE(fails_with(search(repo(), {"x", "", 10, true, true}, std::nullopt, "nope"), ErrorKind::not_found, "nope"));
+}
+
+// skl eval --library REV: a commit no branch is at is searched as it was, its index rows stay out
+// of the comparison with a rebuild, and only the last few such commits are kept.
+TEST_F(RetrievalTest, AnyRevisionIsSearchedAtTheCommitItNames) {
+  commit_tasks({task(1, "stack the red blocks on the blue block")});
+  std::string before = must(resolve_commit(repo(), "HEAD"), "HEAD");
+  commit_tasks({task(2, "stack the wooden cubes into a tower")});
+  must(remove_skill(repo(), "sort_by_color", ""), "rm");
+  RetrievalQuery q{"stack wooden tower sort colour", "", 10, true, true};
+  auto now = must(search(repo(), q), "now");
+  EXPECT_EQ(ids(now.tasks), (std::vector<std::string>{task_id(2), task_id(1)}));
+  auto now_names = texts(now.skills);
+  EXPECT_EQ(std::count(now_names.begin(), now_names.end(), "sort_by_color"), 0);
+  for (const std::string& rev : {before, std::string("main~2"), before.substr(0, 12)}) {
+    auto then = must(search(repo(), q, std::nullopt, rev), rev.c_str());
+    EXPECT_EQ(then.ref, "commit:" + before) << rev;
+    EXPECT_EQ(ids(then.tasks), (std::vector<std::string>{task_id(1)})) << rev;
+    auto names = texts(then.skills);
+    EXPECT_EQ(std::count(names.begin(), names.end(), "sort_by_color"), 1) << rev;
+    EXPECT_EQ(then.skill_count, 4u) << rev;
+  }
+  EXPECT_EQ(incremental_dump(), rebuilt_dump());
+  // The branch moving on leaves the pinned commit as it was.
+  commit_tasks({task(3, "stack a wooden pyramid")});
+  EXPECT_EQ(ids(must(search(repo(), q, std::nullopt, before)).tasks), (std::vector<std::string>{task_id(1)}));
+  EXPECT_TRUE(fails_with(search(repo(), q, std::nullopt, "v9-no-such"), ErrorKind::not_found, "v9-no-such"));
+  // Four pins at most: the oldest makes room.
+  std::vector<std::string> commits;
+  for (int i = 0; i < 5; ++i) {
+    commit_tasks({task(10 + i, "task number " + std::to_string(i))});
+    commits.push_back(must(resolve_commit(repo(), "HEAD")));
+  }
+  commit_tasks({task(20, "the tip")});
+  for (const auto& c : commits) must(search(repo(), q, std::nullopt, c), c.c_str());
+  int pins = 0;
+  {
+    sqlite::Stmt s(impl().updated_index().db(), "SELECT count(*) FROM refs WHERE name LIKE 'commit:%'");
+    s.step();
+    pins = static_cast<int>(s.integer(0));
+  }
+  EXPECT_EQ(pins, 4);
+  EXPECT_EQ(must(search(repo(), q, std::nullopt, commits[0])).task_count, 4u);  // pinned again: tasks 1–3 and 10
 }
 
 TEST_F(RetrievalTest, RefusesAnEmptyQuery) {
