@@ -352,6 +352,10 @@ const std::vector<FunctionSpec>& functions() {
        "near(a, point, tol=0.01)"},
       {"in_zone", {{"a", Param::object, {}}, {"zone", Param::zone, {}}}, Type::boolean, "in_zone(a, zone)"},
       {"stacked", {{"objects", Param::objects, {}}}, Type::boolean, "stacked([bottom, ..., top])"},
+      {"grid",
+       {{"objects", Param::objects, {}}, {"rows", Param::number, {}}, {"cols", Param::number, {}}, {"tol", Param::number, 0.02}},
+       Type::boolean,
+       "grid([a, b, ...], rows, cols, tol=0.02)"},
       {"left_of",
        {{"a", Param::object, {}}, {"b", Param::object, {}}, {"margin", Param::number, 0.0}},
        Type::boolean,
@@ -1023,7 +1027,7 @@ class Binder {
           break;
         }
         case Param::point: SKL_TRY_STATUS(point(arg)); break;
-        case Param::objects: SKL_TRY_STATUS(objects(arg)); break;
+        case Param::objects: SKL_TRY_STATUS(objects(arg, f->name)); break;
         case Param::number: {
           SKL_TRY(Type t, expr(arg));
           if (t != Type::number)
@@ -1077,11 +1081,17 @@ class Binder {
     return ok();
   }
 
-  Status objects(Node& n) {
+  Status objects(Node& n, const std::string& f) {
+    bool stack = f == "stacked";
     if (n.kind != Node::Kind::list && n.kind != Node::Kind::tuple)
-      return at(n, "expected a list of objects, bottom first, as stacked(['red_block_1', 'blue_block_1'])");
-    if (n.items.size() < 2) return at(n, "stacked() needs at least two objects, bottom first");
+      return at(n, stack ? "expected a list of objects, bottom first, as stacked(['red_block_1', 'blue_block_1'])"
+                         : "expected a list of objects, as grid(['red_block_1', 'red_block_2'], 1, 2)");
+    if (n.items.size() < 2) return at(n, f + "() needs at least two objects" + (stack ? ", bottom first" : ""));
     for (auto& item : n.items) SKL_TRY_STATUS(object(item));
+    for (size_t i = 0; !stack && i < n.items.size(); ++i)
+      for (size_t k = 0; k < i; ++k)
+        if (n.items[i].object == n.items[k].object)
+          return at(n.items[i], m_scene.objects[static_cast<size_t>(n.items[i].object)].id + " is named twice in " + f + "()");
     return ok();
   }
 
@@ -1229,6 +1239,7 @@ class Evaluator {
       return truth(n, value, why);
     }
     if (f == "stacked") return stacked(n);
+    if (f == "grid") return grid(n);
     if (f == "in_zone") return in_zone(n);
     if (f == "near") return near(n);
     if (f == "upright") return upright(n);
@@ -1268,6 +1279,81 @@ class Evaluator {
       if (!on(upper, lower, why)) return truth(n, false, upper.id + " is not on " + lower.id + ": " + why);
     }
     return truth(n, true, "each object rests on the one before it");
+  }
+
+  // The objects' centres on one axis, grouped: sorted, a new group wherever the next one is more
+  // than tol further on, and no group spread over more than tol (else: no group count fits).
+  static std::vector<std::vector<size_t>> lines_along(const std::vector<const SceneObject*>& objs, int axis, double tol,
+                                                      bool& straight) {
+    std::vector<size_t> order(objs.size());
+    for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+    std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return objs[a]->position[axis] < objs[b]->position[axis]; });
+    std::vector<std::vector<size_t>> groups;
+    straight = true;
+    for (size_t i : order) {
+      if (groups.empty() || objs[i]->position[axis] - objs[groups.back().back()]->position[axis] > tol) groups.emplace_back();
+      else if (objs[i]->position[axis] - objs[groups.back().front()]->position[axis] > tol) straight = false;
+      groups.back().push_back(i);
+    }
+    return groups;
+  }
+
+  // grid(objects, rows, cols): the centres form rows × cols cells, one object in each, in either
+  // orientation: `rows` lines of `cols` objects sharing x (or y) within tol, and `cols` lines of
+  // `rows` objects sharing the other coordinate.
+  Result<Value> grid(const Node& n) {
+    const auto& items = n.args[0]->items;
+    SKL_TRY(double rows_v, number_arg(n, 1));
+    SKL_TRY(double cols_v, number_arg(n, 2));
+    SKL_TRY(double tol, number_arg(n, 3));
+    if (rows_v < 1 || cols_v < 1 || rows_v != std::floor(rows_v) || cols_v != std::floor(cols_v) || rows_v > 1000 || cols_v > 1000)
+      return problem(m_src, n.begin, "grid()'s rows and cols are whole numbers from 1, got " + number_text(rows_v) + " and " + number_text(cols_v));
+    if (!(tol > 0)) return problem(m_src, n.begin, "grid()'s tol is a distance in metres above 0, got " + number_text(tol));
+    size_t rows = static_cast<size_t>(rows_v), cols = static_cast<size_t>(cols_v);
+    if (rows * cols != items.size())
+      return problem(m_src, n.begin, "grid() of " + std::to_string(rows) + " × " + std::to_string(cols) + " needs " +
+                                         std::to_string(rows * cols) + " objects, got " + std::to_string(items.size()));
+    std::vector<const SceneObject*> objs;
+    for (const auto& item : items) objs.push_back(&object(item));
+    auto sizes = [](const std::vector<std::vector<size_t>>& g) {
+      std::vector<std::string> s;
+      for (const auto& line : g) s.push_back(std::to_string(line.size()));
+      return join(s, ", ");
+    };
+    std::vector<std::string> tried;
+    for (int axis : {0, 1}) {  // axis: the coordinate a row shares (0: rows run left to right)
+      bool straight_r = true, straight_c = true;
+      auto row_lines = lines_along(objs, axis, tol, straight_r);
+      auto col_lines = lines_along(objs, 1 - axis, tol, straight_c);
+      std::string name = axis == 0 ? "x" : "y", other = axis == 0 ? "y" : "x";
+      bool fits = straight_r && straight_c && row_lines.size() == rows && col_lines.size() == cols;
+      for (const auto& l : row_lines) fits = fits && l.size() == cols;
+      for (const auto& l : col_lines) fits = fits && l.size() == rows;
+      if (fits) {
+        // One object per cell: no two share both a row and a column.
+        std::vector<int> row_of(objs.size()), col_of(objs.size());
+        for (size_t r = 0; r < row_lines.size(); ++r)
+          for (size_t i : row_lines[r]) row_of[i] = static_cast<int>(r);
+        for (size_t c = 0; c < col_lines.size(); ++c)
+          for (size_t i : col_lines[c]) col_of[i] = static_cast<int>(c);
+        std::set<std::pair<int, int>> cells;
+        for (size_t i = 0; i < objs.size(); ++i) cells.insert({row_of[i], col_of[i]});
+        if (cells.size() == objs.size()) {
+          std::vector<std::string> at_v;
+          for (const auto& l : row_lines) at_v.push_back(fixed(objs[l.front()]->position[axis], 3));
+          return truth(n, true,
+                       std::to_string(rows) + " rows of " + std::to_string(cols) + " at " + name + " " + join(at_v, ", ") +
+                           ", each within " + mm(tol));
+        }
+      }
+      tried.push_back("by " + name + (straight_r ? "" : " (a line spread over more than " + mm(tol) + ")") + ": " +
+                      std::to_string(row_lines.size()) + " lines of " + sizes(row_lines) + ", by " + other + ": " +
+                      std::to_string(col_lines.size()) + " lines of " + sizes(col_lines));
+      if (rows == cols) break;  // a square grid reads the same either way
+    }
+    return truth(n, false,
+                 "not " + std::to_string(rows) + " rows of " + std::to_string(cols) + " within " + mm(tol) + "; grouped " +
+                     join(tried, "; grouped "));
   }
 
   Result<Value> in_zone(const Node& n) {

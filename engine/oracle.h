@@ -19,6 +19,7 @@
 // Functions (objects are an id, a description such as "blue block", "the green cylinder" or "red"
 // that matches exactly one object, or obj(id=..., color=..., type=...)):
 //   on(a, b)  stacked([bottom, ..., top])  in_zone(a, zone)  near(a, point, tol=0.01)
+//   grid([a, b, ...], rows, cols, tol=0.02): rows × cols cells, one object each, either way round
 //   left_of / right_of / in_front_of / behind(a, b, margin=0)  upright(a, tol_deg=10)
 //   distance(a, b) [m]  x(a) y(a) z(a) [m]  yaw(a) [degrees]  abs(v)  obj(id=, color=, type=)
 // and, or and not take true/false values only, and a check must be true or false: a typed subset
@@ -34,7 +35,7 @@
 namespace skl::engine {
 
 // Part of the test cache key (SPEC §9.4): bump it whenever a verdict could change.
-inline constexpr const char* k_oracle_version = "oracle-1";
+inline constexpr const char* k_oracle_version = "oracle-2";  // 2: grid()
 
 // The final-scene match and collateral thresholds (skl.json's tolerances).
 struct Tolerances {

@@ -15,9 +15,13 @@ expect_ok skl eval tabletop-1 --no-library --solutions "$EVAL/wrong" --json
 equals "$(jq_ 'print([c["id"] for c in d["cases"] if c["passed"] > 0])')" "[]" "wrong solutions that pass"
 equals "$(jq_ 'print(d["summary"]["outcomes"])')" "{'check-failed': $(jq_ 'print(d["summary"]["attempts"])')}" \
   "every wrong solution runs and fails its checks"
-# More wrong solutions (wrong-2/: a lopsided pyramid), and doing nothing at all: no check holds by itself.
-expect_ok skl eval tabletop-1 --no-library --solutions "$EVAL/wrong-2" --case pyramid-6 --json
-equals "$(jq_ 'print(d["summary"]["passed"], d["summary"]["attempts"])')" "0 3" "the lopsided pyramid"
+# More wrong solutions (wrong-2/: a lopsided pyramid, six blocks on a ring instead of two rows of
+# three), and doing nothing at all: no check holds by itself.
+expect_ok skl eval tabletop-1 --no-library --solutions "$EVAL/wrong-2" --case pyramid-6 --case palletise-2x3 --json
+equals "$(jq_ 'print([(c["id"], c["passed"], c["attempts"]) for c in d["cases"]])')" \
+  "[('palletise-2x3', 0, 3), ('pyramid-6', 0, 3)]" "the wrong-2 solutions"
+equals "$(jq_ 'print(sorted({k["expr"][:5] for c in d["cases"] if c["id"] == "palletise-2x3" for a in c["results"] for k in a["checks"] if not k["ok"]}))')" \
+  "['grid(']" "the ring fails the grid only"
 mkdir -p nothing && for f in "$EVAL"/reference/*.py; do echo 'say("nothing")' >"nothing/$(basename "$f")"; done
 expect_ok skl eval tabletop-1 --no-library --solutions nothing --seeds 1 --json
 equals "$(jq_ 'print([c["id"] for c in d["cases"] if c["passed"] > 0])')" "[]" "cases that pass when nothing is done"

@@ -297,6 +297,51 @@ TEST(OracleCheck, Stacked) {
   EXPECT_TRUE(contains(text, "red_block_1 is not on green_block_1")) << text;
 }
 
+// grid(): rows × cols cells, one object each, either way round; a row that wanders or a cell
+// with two objects is no grid.
+TEST(OracleCheck, Grid) {
+  auto six = [](double wobble, bool swap) {
+    std::vector<format::SceneObject> objs;
+    int k = 0;
+    for (double dx : {-0.025, 0.025})
+      for (double dy : {-0.05, 0.0, 0.05}) {
+        double x = 0.5 + (swap ? dy : dx), y = (swap ? dx : dy);
+        ++k;
+        objs.push_back(block("g" + std::to_string(k), "green", x + (k == 2 ? wobble : 0), y));
+      }
+    return scene(objs);
+  };
+  const std::string all = "['g1', 'g2', 'g3', 'g4', 'g5', 'g6']";
+  std::string text = expect_check("grid(" + all + ", 2, 3)", six(0, false), true);
+  EXPECT_TRUE(contains(text, "2 rows of 3 at x 0.475, 0.525, each within 20.0 mm")) << text;
+  expect_check("grid(" + all + ", 2, 3)", six(0, true), true);   // the rows run back to front
+  expect_check("grid(" + all + ", 3, 2)", six(0, false), true);  // 3 × 2 is 2 × 3 turned
+  expect_check("grid(" + all + ", 2, 3)", six(0.015, false), true);
+  text = expect_check("grid(" + all + ", 2, 3)", six(0.03, false), false);  // g2 out of its row
+  EXPECT_TRUE(contains(text, "not 2 rows of 3 within 20.0 mm; grouped by x: 3 lines of 2, 1, 3")) << text;
+  text = expect_check("grid(" + all + ", 2, 3, tol=0.005)", six(0.015, false), false);
+  // Six on a circle: inside the zone, but in no rows.
+  std::vector<format::SceneObject> ring;
+  for (int k = 0; k < 6; ++k)
+    ring.push_back(block("g" + std::to_string(k + 1), "green", 0.5 + 0.06 * std::cos(k * k_pi / 3), 0.06 * std::sin(k * k_pi / 3)));
+  expect_check("grid(" + all + ", 2, 3)", scene(ring), false);
+  // Two objects in one cell (a stack) leave another cell empty.
+  format::Scene four = scene({block("a", "red", 0.45, -0.03), block("b", "red", 0.45, 0.03), block("c", "red", 0.55, 0.03),
+                              at_z(block("d", "red", 0.55, 0.03), 0.06)});
+  expect_check("grid(['a', 'b', 'c', 'd'], 2, 2)", four, false);
+  four.objects[3] = block("d", "red", 0.55, -0.03);
+  expect_check("grid(['a', 'b', 'c', 'd'], 2, 2)", four, true);
+  // Errors: the wrong count, non-whole sizes, a name twice, no list.
+  CheckResult r = evaluate_check("grid(['a', 'b', 'c'], 2, 2)", four);
+  EXPECT_FALSE(r.ok);
+  EXPECT_TRUE(contains(r.text, "grid() of 2 × 2 needs 4 objects, got 3")) << r.text;
+  r = evaluate_check("grid(['a', 'b', 'c', 'd'], 1.5, 2)", four);
+  EXPECT_TRUE(contains(r.text, "whole numbers")) << r.text;
+  EXPECT_TRUE(invalid_with(validate_check("grid(['a', 'a', 'c', 'd'], 2, 2)", four), "a is named twice in grid()"));
+  EXPECT_TRUE(invalid_with(validate_check("grid('a', 1, 1)", four), "expected a list of objects, as grid("));
+  EXPECT_TRUE(invalid_with(validate_check("grid(['a', 'b'], 1)", four), "grid() is missing its argument 'cols'"));
+}
+
 TEST(OracleCheck, Directions) {
   format::Scene s = table();  // blue at (0.6, -0.2) front left, red at (0.4, 0.2) back right
   expect_check("left_of('blue_block_1', 'red_block_1')", s, true);
@@ -633,7 +678,7 @@ TEST(OracleJudge, FinalSceneMatchWithoutChecks) {
   EXPECT_EQ(v.reason, "the task has neither checks nor a recorded final scene to compare with");
 }
 
-TEST(Oracle, VersionIsSet) { EXPECT_STREQ(k_oracle_version, "oracle-1"); }
+TEST(Oracle, VersionIsSet) { EXPECT_STREQ(k_oracle_version, "oracle-2"); }
 
 }  // namespace
 }  // namespace skl::engine
