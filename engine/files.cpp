@@ -6,6 +6,8 @@
 
 #include <cerrno>
 #include <cstring>
+#include <filesystem>
+#include <fstream>
 
 namespace skl::engine {
 
@@ -37,6 +39,19 @@ Result<std::string> read_untrusted_file(const std::string& path, size_t max_byte
   }
   ::close(fd);
   return out;
+}
+
+Status write_file_atomic(const std::string& path, const std::string& bytes) {
+  std::string tmp = path + ".tmp";
+  {
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    f << bytes;
+    if (!f.flush()) return Error::environment("cannot write " + path);
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) return Error::environment("cannot write " + path + ": " + ec.message());
+  return ok();
 }
 
 }  // namespace skl::engine

@@ -1,10 +1,12 @@
 #include "engine/teach.h"
 
+
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
 
+#include "engine/files.h"
 #include "engine/index.h"
 #include "engine/repo_impl.h"
 #include "engine/retrieval.h"
@@ -16,6 +18,7 @@
 #include "runtime/runtime.h"
 #include "sim/account.h"
 #include "sim/pictures.h"
+#include "sim/playback.h"
 
 namespace skl::engine {
 namespace {
@@ -134,6 +137,10 @@ TurnRollout turn_rollout(const runtime::RolloutResult& res, const std::string& p
         sim::write_picture(res.final_scene, f.back().joints, sim::View::perspective, b) &&
         sim::write_animation(res.initial_scene, *res.trajectory, g))
       t.pictures = {a, b, g};
+    // The browser's 3D playback (skl serve) beside the pictures; not in the record, like them a
+    // view of the rollout that can be drawn again.
+    if (!t.pictures.empty())
+      (void)write_file_atomic(pic_dir + "/playback.json", sim::playback_json(res.initial_scene, *res.trajectory).dump());
   }
   return t;
 }
@@ -502,20 +509,13 @@ Status commit_turn(Repo& repo, Session& s, Turn& t, const std::string& model, co
 }
 
 Status set_current(RepoImpl& r, const std::string& id) {
-  std::string path = current_file(r), tmp = path + ".tmp";
+  std::string path = current_file(r);
   std::error_code ec;
   if (id.empty()) {
     fs::remove(path, ec);
     return ok();
   }
-  {
-    std::ofstream f(tmp, std::ios::trunc);
-    f << id << "\n";
-    if (!f.flush()) return Error::environment("cannot write " + path);
-  }
-  fs::rename(tmp, path, ec);
-  if (ec) return Error::environment("cannot write " + path + ": " + ec.message());
-  return ok();
+  return write_file_atomic(path, id + "\n");
 }
 
 Result<Session> open_current(Repo& repo) {

@@ -25,6 +25,10 @@ struct AnimationOptions {
   int width = 480, height = 360;
   int max_frames = 400;  // longer rollouts play faster rather than grow without bound
 };
+// The frames an animation at `fps` shows (at most `max_frames` evenly spaced, then the last one),
+// as indices into trajectory.frames; the GIF and the browser's playback (sim/playback.h) use it.
+std::vector<size_t> resample(const Trajectory& trajectory, double fps, int max_frames);
+
 // Every frame of the trajectory resampled at opts.fps (the last frame always included).
 Status write_animation(const format::Scene& scene, const Trajectory& trajectory, const std::string& path,
                        const AnimationOptions& opts = {});

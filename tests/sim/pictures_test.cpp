@@ -7,6 +7,8 @@
 #include <fstream>
 #include <iterator>
 
+#include "sim/arm.h"
+#include "sim/playback.h"
 #include "tests/support/temp_dir.h"
 
 namespace skl::sim {
@@ -82,6 +84,50 @@ TEST(Pictures, AnimationHasAFramePerTickOfTheRollout) {
   EXPECT_LE(frames, expected + 1);
   // An empty trajectory is an error, not an empty file.
   EXPECT_FALSE(write_animation(s, Trajectory{}, dir.path() + "/none.gif", o));
+}
+
+// The browser's playback: the GIF's frames, the shapes the pictures draw, the carried block going
+// where the rollout put it, the arm's links where the kinematics put them.
+TEST(Pictures, PlaybackHasTheAnimationsFramesAndTheRolloutsPoses) {
+  format::Scene s;
+  s.objects = {cube("red", "red", 0.40, -0.20), cube("blue", "blue", 0.55, 0.30)};
+  s.objects[1].type = "cylinder";
+  auto w = World::create(s);
+  ASSERT_TRUE(w);
+  ASSERT_TRUE(w->put_first_on_second(w->object_pose_yaw(0), {{0.6, 0.2, 0.02}, {}}));
+  const Trajectory& traj = w->trajectory();
+  format::Json j = playback_json(s, traj, 10, 400);
+  EXPECT_EQ(j["format"], "skl-playback");
+  const auto& frames = j["frames"];
+  std::vector<size_t> picks = resample(traj, 10, 400);
+  ASSERT_EQ(frames.size(), picks.size());
+  EXPECT_GE(picks.size(), static_cast<size_t>(w->time() * 10) + 1);
+  EXPECT_LE(picks.size(), static_cast<size_t>(w->time() * 10) + 2);
+  size_t links = arm_capsules(home_joints()).size();
+  ASSERT_EQ(j["shapes"].size(), 2 + links);
+  EXPECT_EQ(j["shapes"][0]["kind"], "box");
+  EXPECT_EQ(j["shapes"][0]["id"], "red");
+  EXPECT_EQ(j["shapes"][1]["kind"], "cylinder");
+  EXPECT_EQ(j["shapes"][1]["id"], "blue");
+  EXPECT_EQ(j["shapes"][2]["kind"], "link");
+  // The last frame: the red block where the rollout ended, the cylinder untouched.
+  const auto& last = frames.back();
+  format::Scene end = w->scene();
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_NEAR(last["poses"][0][k].get<double>(), end.objects[0].position[static_cast<size_t>(k)], 1e-5);
+    EXPECT_NEAR(last["poses"][1][k].get<double>(), s.objects[1].position[static_cast<size_t>(k)], 1e-3);
+  }
+  EXPECT_NEAR(last["t"].get<double>(), traj.frames.back().t - traj.frames.front().t, 1e-6);
+  // Somewhere in between the arm holds the red block, and its last link ends at the cup.
+  bool held = false;
+  for (size_t n = 0; n < frames.size(); ++n) {
+    held = held || frames[n]["held"] == "red";
+    auto caps = arm_capsules(traj.frames[picks[n]].joints);
+    ASSERT_EQ(frames[n]["links"].size(), caps.size());
+    EXPECT_NEAR(frames[n]["links"][caps.size() - 1][3].get<double>(), caps.back().b.x, 1e-5);
+  }
+  EXPECT_TRUE(held);
+  EXPECT_TRUE(playback_json(s, Trajectory{})["frames"].empty());
 }
 
 }  // namespace
