@@ -4,6 +4,6 @@ skl_embed_files(SKL_DEMO_CPP demo_files DIR ${PROJECT_SOURCE_DIR}/scripts/demo H
                 NAMESPACE skl::cli TYPE DemoFile FUNCTION demo_files FILES cassette.jsonl)
 add_executable(skl main.cpp common.cpp terminal.cpp graph.cpp transfer.cpp settings.cpp rollout.cpp eval_report.cpp ${SKL_DEMO_CPP} ${SKL_CLI_COMMANDS})
 target_compile_definitions(skl PRIVATE SKL_VERSION="${PROJECT_VERSION}")
-target_link_libraries(skl PRIVATE skl_runtime skl_sim skl_engine skl_repo_format CLI11::CLI11)
+target_link_libraries(skl PRIVATE skl_web skl_runtime skl_sim skl_engine skl_repo_format CLI11::CLI11)
 add_dependencies(skl skl-runtime)  # skl runs code through it
 install(TARGETS skl RUNTIME DESTINATION bin)

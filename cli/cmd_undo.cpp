@@ -1,5 +1,4 @@
 // skl undo / skl redo: reverse the last operation, or re-apply the last undone one.
-#include <map>
 #include <string>
 
 #include "cli/commands.h"
@@ -14,31 +13,6 @@ namespace {
 struct UndoOptions {
   bool json = false;
 };
-
-std::map<std::string, std::string> session_states(engine::Repo& repo) {
-  std::map<std::string, std::string> states;
-  if (auto all = engine::list_sessions(repo))
-    for (const auto& s : *all) states[s.id] = s.status;
-  return states;
-}
-
-// An undone accept or abandon opens its session again: with no other session current, it becomes
-// the current one, so the turn commands and accept act on it as before. Returns its id, or "".
-std::string reopen_session(engine::Repo& repo, const std::map<std::string, std::string>& before) {
-  auto current = engine::load_session(repo);
-  if (current && current->status == "open") {
-    auto was = before.find(current->id);  // still named current from before its accept was redone
-    return was != before.end() && was->second != "open" ? current->id : "";
-  }
-  auto all = engine::list_sessions(repo);
-  if (!all) return "";
-  for (auto it = all->rbegin(); it != all->rend(); ++it) {
-    auto was = before.find(it->id);
-    if (it->status != "open" || was == before.end() || was->second == "open") continue;
-    if (engine::switch_session(repo, it->id)) return it->id;
-  }
-  return "";
-}
 
 int print_undo(const engine::UndoResult& r, const char* verb, const UndoOptions& o, const std::string& reopened) {
   if (o.json) {
@@ -62,10 +36,9 @@ int print_undo(const engine::UndoResult& r, const char* verb, const UndoOptions&
 int run_undo(const UndoOptions& o) {
   auto repo = open_repo();
   if (!repo) return report(repo.error());
-  auto sessions = session_states(*repo);
-  auto r = engine::undo(*repo);
+  auto r = engine::undo_reopening(*repo);
   if (!r) return report(r.error());
-  std::string reopened = reopen_session(*repo, sessions);
+  std::string reopened = r->session_reopened;
   print_warnings(*repo);
   return print_undo(*r, "Undid", o, reopened);
 }
@@ -73,10 +46,9 @@ int run_undo(const UndoOptions& o) {
 int run_redo(const UndoOptions& o) {
   auto repo = open_repo();
   if (!repo) return report(repo.error());
-  auto sessions = session_states(*repo);
-  auto r = engine::redo(*repo);
+  auto r = engine::redo_reopening(*repo);
   if (!r) return report(r.error());
-  std::string reopened = reopen_session(*repo, sessions);
+  std::string reopened = r->session_reopened;
   print_warnings(*repo);
   return print_undo(*r, "Redid", o, reopened);
 }

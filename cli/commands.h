@@ -42,10 +42,11 @@ void setup_redo(CLI::App& app);
 void setup_index(CLI::App& app);
 void setup_fsck(CLI::App& app);
 void setup_import(CLI::App& app);
+void setup_serve(CLI::App& app);
 
 // In the order `skl --help` lists them.
 inline void setup_all(CLI::App& app) {
-  for (auto* setup : {setup_init, setup_status, setup_propose, setup_teach, setup_session, setup_run, setup_eval, setup_edit, setup_mv, setup_rm, setup_log, setup_show,
+  for (auto* setup : {setup_init, setup_status, setup_propose, setup_teach, setup_session, setup_serve, setup_run, setup_eval, setup_edit, setup_mv, setup_rm, setup_log, setup_show,
                       setup_diff, setup_revert, setup_branch, setup_switch, setup_merge, setup_clone, setup_remote, setup_fetch,
                       setup_pull, setup_push, setup_import, setup_scene, setup_exec, setup_task, setup_test, setup_bisect, setup_search, setup_config, setup_doctor, setup_op,
                       setup_undo, setup_redo, setup_index, setup_fsck, setup_demo})

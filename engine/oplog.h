@@ -37,6 +37,7 @@ Result<std::vector<OpRecord>> op_log(Repo& repo, size_t limit);
 struct UndoResult {
   OpRecord undone;  // the operation whose effect was reversed (or re-applied, for redo)
   std::vector<RefChange> changes;  // what this undo/redo did to the refs
+  std::string session_reopened;    // undo_reopening / redo_reopening: the session made current again
 };
 Result<UndoResult> undo(Repo& repo);
 Result<UndoResult> redo(Repo& repo);

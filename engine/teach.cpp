@@ -5,9 +5,11 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <map>
 
 #include "engine/files.h"
 #include "engine/index.h"
+#include "engine/oplog.h"
 #include "engine/repo_impl.h"
 #include "engine/retrieval.h"
 #include "engine/tasks.h"
@@ -1057,6 +1059,49 @@ Result<CommitResult> save_scene(Repo& repo, const std::string& name, const forma
     return ok();
   }));
   return out;
+}
+
+namespace {
+
+std::map<std::string, std::string> session_states(Repo& repo) {
+  std::map<std::string, std::string> states;
+  if (auto all = list_sessions(repo))
+    for (const auto& s : *all) states[s.id] = s.status;
+  return states;
+}
+
+// An undone accept or abandon opens its session again: with no other session current, it becomes
+// the current one, so the turn commands and accept act on it as before. Returns its id, or "".
+std::string reopen_session(Repo& repo, const std::map<std::string, std::string>& before) {
+  auto current = load_session(repo);
+  if (current && current->status == "open") {
+    auto was = before.find(current->id);  // still named current from before its accept was redone
+    return was != before.end() && was->second != "open" ? current->id : "";
+  }
+  auto all = list_sessions(repo);
+  if (!all) return "";
+  for (auto it = all->rbegin(); it != all->rend(); ++it) {
+    auto was = before.find(it->id);
+    if (it->status != "open" || was == before.end() || was->second == "open") continue;
+    if (switch_session(repo, it->id)) return it->id;
+  }
+  return "";
+}
+
+}  // namespace
+
+Result<UndoResult> undo_reopening(Repo& repo) {
+  auto sessions = session_states(repo);
+  SKL_TRY(UndoResult r, undo(repo));
+  r.session_reopened = reopen_session(repo, sessions);
+  return r;
+}
+
+Result<UndoResult> redo_reopening(Repo& repo) {
+  auto sessions = session_states(repo);
+  SKL_TRY(UndoResult r, redo(repo));
+  r.session_reopened = reopen_session(repo, sessions);
+  return r;
 }
 
 }  // namespace skl::engine

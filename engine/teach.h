@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "engine/llm.h"
+#include "engine/oplog.h"
 #include "engine/repo.h"
 #include "engine/skills.h"
 #include "repo_format/json_io.h"
@@ -145,6 +146,11 @@ struct AcceptResult {
 // session stays open (edit the attempt with edit_turn, then accept again).
 Result<AcceptResult> accept(Repo& repo, TeachContext& ctx, bool force);
 Result<CommitResult> abandon(Repo& repo, const std::string& note);
+// skl undo / redo as every front end does them: an undone accept or abandon opens its session
+// again, and with no other session current it becomes the current one, so the turn commands and
+// accept act on it as before (UndoResult::session_reopened names it).
+Result<UndoResult> undo_reopening(Repo& repo);
+Result<UndoResult> redo_reopening(Repo& repo);
 // Saves the current turn's final scene as scenes/NAME.json on the branch.
 Result<CommitResult> save_scene(Repo& repo, const std::string& name, const format::Scene& scene);
 

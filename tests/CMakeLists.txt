@@ -5,7 +5,7 @@ file(GLOB_RECURSE SKL_UNIT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*
 if(SKL_UNIT_TESTS)
   # cli/ is the skl executable; its pure text helpers are compiled into the tests too.
   add_executable(skl_unit_tests ${SKL_UNIT_TESTS} ${PROJECT_SOURCE_DIR}/cli/terminal.cpp)
-  target_link_libraries(skl_unit_tests PRIVATE skl_prompts skl_runtime skl_sim skl_engine skl_repo_format GTest::gtest_main GTest::gtest
+  target_link_libraries(skl_unit_tests PRIVATE skl_web PkgConfig::HTTPLIB skl_prompts skl_runtime skl_sim skl_engine skl_repo_format GTest::gtest_main GTest::gtest
                         PkgConfig::LIBGIT2 PkgConfig::SQLITE3)
   target_compile_definitions(skl_unit_tests PRIVATE SKL_BINARY="$<TARGET_FILE:skl>"
                              SKL_RUNTIME_BINARY="$<TARGET_FILE:skl-runtime>")

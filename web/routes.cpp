@@ -1,0 +1,319 @@
+// The workbench's JSON routes: each opens the repository afresh (so the page sees what the CLI
+// did meanwhile), calls the engine as the commands do, and turns the result into JSON. Files of
+// a turn (pictures, playback) are found from the session id and turn number the route checked,
+// never from a path a record names.
+#include "web/routes.h"
+
+#include <algorithm>
+#include <cctype>
+#include <filesystem>
+#include <map>
+
+#include "engine/files.h"
+#include "engine/history.h"
+#include "engine/oplog.h"
+#include "engine/retrieval.h"
+#include "engine/skills.h"
+#include "engine/status.h"
+#include "engine/tasks.h"
+#include "engine/teach.h"
+#include "engine/testing.h"
+#include "repo_format/sha256.h"
+#include "sim/arm.h"
+#include "sim/pictures.h"
+#include "sim/render.h"
+
+namespace skl::web {
+
+namespace {
+
+using format::Json;
+namespace fs = std::filesystem;
+
+int status_of(ErrorKind k) {
+  switch (k) {
+    case ErrorKind::invalid: return 400;
+    case ErrorKind::not_found: return 404;
+    case ErrorKind::conflict: return 409;
+    case ErrorKind::failed: return 422;
+    case ErrorKind::environment: return 503;
+  }
+  return 500;
+}
+
+void fail(httplib::Response& res, const Error& e) { send_error(res, status_of(e.kind), e.message, e.hint); }
+
+// A route's body: gets the repository, answers from it; an Error becomes its 4xx or 5xx.
+using Handler = std::function<Result<Json>(engine::Repo&, const httplib::Request&)>;
+
+std::string param(const httplib::Request& req, const char* name) { return req.has_param(name) ? req.get_param_value(name) : ""; }
+
+// A session id as skl makes them, and nothing that could walk out of .skl/sessions/.
+bool session_id_ok(const std::string& id) {
+  if (id.empty() || id.size() > 64) return false;
+  return std::all_of(id.begin(), id.end(), [](unsigned char c) { return std::isalnum(c) || c == '-' || c == '_'; });
+}
+
+Result<int> int_param(const httplib::Request& req, const char* name, int lo, int hi, int fallback) {
+  std::string v = param(req, name);
+  if (v.empty()) return fallback;
+  if (v.size() > 9 || !std::all_of(v.begin(), v.end(), [](unsigned char c) { return std::isdigit(c); }))
+    return Error::invalid(std::string(name) + " must be a whole number, got '" + v + "'");
+  int n = std::stoi(v);
+  if (n < lo || n > hi) return Error::invalid(std::string(name) + " must be from " + std::to_string(lo) + " to " + std::to_string(hi));
+  return n;
+}
+
+Json summary_json(const engine::SkillSummary& s) {
+  return {{"id", s.id}, {"name", s.name}, {"status", s.status}, {"description", s.description}, {"versions", s.versions}, {"calls", s.calls}};
+}
+
+Json row_json(const engine::LogRow& r) {
+  return {{"commit", r.oid}, {"parents", r.parents}, {"author", r.author}, {"email", r.email}, {"time", r.time},
+          {"subject", r.subject}, {"body", r.body}, {"trailers", r.trailers}, {"event", r.event}, {"skills", r.skills}};
+}
+
+Json rollout_json(const engine::TurnRollout& t) {
+  return {{"ok", t.ok}, {"error", t.error}, {"account", t.account}, {"messages", t.messages}, {"warnings", t.warnings}};
+}
+
+// A repository's state as the page polls it: every ref and HEAD, digested.
+Result<Json> state(engine::Repo& repo, const httplib::Request&) {
+  SKL_TRY(engine::StatusReport st, engine::status(repo));
+  SKL_TRY(auto sessions, engine::list_sessions(repo));
+  std::string current, all = st.branch + " " + st.head + "\n";
+  for (const auto& s : sessions) {
+    all += s.id + " " + s.head + " " + s.status + "\n";
+    if (s.current) current = s.id;
+  }
+  SKL_TRY(auto ops, engine::op_log(repo, 1));
+  if (!ops.empty()) all += "op " + ops.front().id + "\n";
+  return Json{{"state", format::sha256_hex(all)}, {"branch", st.branch}, {"head", st.head}, {"head_subject", st.head_subject},
+              {"session", current}, {"workdir", repo.workdir()}};
+}
+
+Result<Json> library(engine::Repo& repo, const httplib::Request&) {
+  SKL_TRY(engine::StatusReport st, engine::status(repo));
+  SKL_TRY(auto tasks, engine::list_tasks(repo, ""));
+  std::optional<Json> note;
+  if (!st.head.empty()) {
+    SKL_TRY(note, engine::recorded_results(repo, st.head));
+  }
+  std::map<std::string, std::vector<std::string>> callers;
+  for (const auto& s : st.skills)
+    for (const auto& c : s.calls) callers[c].push_back(s.name);
+  Json skills = Json::array();
+  for (const auto& s : st.skills) {
+    Json j = summary_json(s);
+    j["callers"] = callers[s.name];
+    Json ts = Json::array();
+    for (const auto& t : tasks) {
+      if (t.task.skill_id != s.id) continue;
+      Json tj = {{"id", t.task.id}, {"instruction", t.task.instruction}, {"known_bad", t.task.known_bad}};
+      if (note && note->contains("tasks") && (*note)["tasks"].contains(t.task.id)) tj["last"] = (*note)["tasks"][t.task.id];
+      ts.push_back(tj);
+    }
+    j["tasks"] = ts;
+    skills.push_back(j);
+  }
+  return Json{{"branch", st.branch}, {"head", st.head}, {"head_subject", st.head_subject}, {"skills", skills},
+              {"tested", note ? Json((*note).value("summary", Json::object())) : Json(nullptr)}, {"problems", st.problems}};
+}
+
+Result<Json> search(engine::Repo& repo, const httplib::Request& req) {
+  engine::RetrievalQuery q;
+  q.text = param(req, "q");
+  SKL_TRY(int k, int_param(req, "k", 1, 50, 10));
+  q.k = static_cast<size_t>(k);
+  SKL_TRY(engine::RetrievalResult r, engine::search(repo, q));
+  auto hits = [](const std::vector<engine::RetrievalHit>& v) {
+    Json a = Json::array();
+    for (const auto& h : v)
+      a.push_back({{"id", h.id}, {"text", h.text}, {"detail", h.detail}, {"score", h.score}, {"reason", h.reason}, {"forced", h.forced}});
+    return a;
+  };
+  return Json{{"backend", r.backend}, {"tasks", hits(r.tasks)}, {"skills", hits(r.skills)}, {"notes", r.notes}};
+}
+
+Result<Json> skill(engine::Repo& repo, const httplib::Request& req) {
+  std::string name = param(req, "name");
+  if (name.empty()) return Error::invalid("which skill? (?name=NAME)");
+  std::string version = param(req, "version");
+  SKL_TRY(engine::SkillRef ref, engine::parse_skill_ref(version.empty() ? name : name + "@" + version));
+  SKL_TRY(engine::SkillVersion v, engine::resolve_skill(repo, ref));
+  engine::LogRequest lq;
+  lq.skill = name;
+  SKL_TRY(engine::LogResult log, engine::log(repo, lq));
+  Json versions = Json::array();
+  for (const auto& r : log.rows) versions.push_back(row_json(r));
+  SKL_TRY(auto tasks, engine::list_tasks(repo, ""));
+  std::optional<Json> note;
+  if (!log.head.empty()) {
+    SKL_TRY(note, engine::recorded_results(repo, log.head));
+  }
+  Json ts = Json::array();
+  for (const auto& t : tasks)
+    if (t.task.skill_id == v.id) {
+      Json tj = {{"id", t.task.id}, {"instruction", t.task.instruction}, {"checks", t.task.checks}, {"known_bad", t.task.known_bad}};
+      if (note && note->contains("tasks") && (*note)["tasks"].contains(t.task.id)) tj["last"] = (*note)["tasks"][t.task.id];
+      ts.push_back(tj);
+    }
+  return Json{{"id", v.id}, {"name", v.name}, {"status", v.status}, {"description", v.description}, {"source", v.source},
+              {"commit", v.commit}, {"version", v.version}, {"version_count", v.version_count}, {"version_commit", v.version_commit},
+              {"event", v.event}, {"calls", v.calls}, {"callers", v.callers}, {"log", versions}, {"tasks", ts}};
+}
+
+Result<Json> diff(engine::Repo& repo, const httplib::Request& req) {
+  std::string name = param(req, "name");
+  if (name.empty()) return Error::invalid("which skill? (?name=NAME&from=REV&to=REV)");
+  std::string from = param(req, "from"), to = param(req, "to");
+  SKL_TRY(engine::SkillRef a, engine::parse_skill_ref(from.empty() ? name : name + "@" + from));
+  SKL_TRY(engine::SkillRef b, engine::parse_skill_ref(to.empty() ? name : name + "@" + to));
+  SKL_TRY(engine::SkillDiff d, engine::diff_skill(repo, a, b, from.empty()));
+  Json hunks = Json::array();
+  for (const auto& h : d.hunks) {
+    Json lines = Json::array();
+    for (const auto& l : h.lines) lines.push_back({std::string(1, l.origin), l.content});
+    hunks.push_back({{"header", h.header}, {"lines", lines}});
+  }
+  return Json{{"from", {{"version", d.from.version}, {"commit", d.from.commit}, {"source", d.from.source}}},
+              {"to", {{"version", d.to.version}, {"commit", d.to.commit}, {"source", d.to.source}}},
+              {"patch", d.patch}, {"hunks", hunks}, {"added", d.added}, {"removed", d.removed}};
+}
+
+Result<Json> history(engine::Repo& repo, const httplib::Request& req) {
+  SKL_TRY(int limit, int_param(req, "limit", 1, 10000, 200));
+  engine::LogRequest lq;
+  lq.limit = static_cast<size_t>(limit);
+  SKL_TRY(engine::LogResult log, engine::log(repo, lq));
+  Json rows = Json::array();
+  for (const auto& r : log.rows) rows.push_back(row_json(r));
+  SKL_TRY(auto ops, engine::op_log(repo, 30));
+  Json oj = Json::array();
+  for (const auto& o : ops) oj.push_back({{"id", o.id}, {"kind", o.kind}, {"description", o.description}, {"command", o.command},
+                                          {"user", o.user}, {"time", o.time}, {"target", o.target}});
+  SKL_TRY(engine::StatusReport st, engine::status(repo));
+  return Json{{"branch", st.branch}, {"head", log.head}, {"commits", rows}, {"ops", oj}};
+}
+
+Result<Json> sessions(engine::Repo& repo, const httplib::Request&) {
+  SKL_TRY(auto list, engine::list_sessions(repo));
+  Json a = Json::array();
+  for (auto it = list.rbegin(); it != list.rend(); ++it)
+    a.push_back({{"id", it->id}, {"skill", it->skill}, {"instruction", it->instruction}, {"branch", it->branch},
+                 {"status", it->status}, {"turns", it->turns}, {"current", it->current}, {"started_ms", it->started_ms}});
+  return Json{{"sessions", a}};
+}
+
+// The directory of a turn's pictures and playback: .skl/sessions/<id>/turn-N[-C].
+std::string turn_dir(engine::Repo& repo, const std::string& id, int turn, int candidates, int candidate) {
+  return repo.workdir() + ".skl/sessions/" + id + "/turn-" + std::to_string(turn) +
+         (candidates > 1 ? "-" + std::to_string(candidate + 1) : "");
+}
+
+Result<Json> session(engine::Repo& repo, const httplib::Request& req) {
+  std::string id = param(req, "id");
+  if (!id.empty() && !session_id_ok(id)) return Error::invalid("no session '" + id + "'");
+  SKL_TRY(engine::Session s, engine::load_session(repo, id));
+  Json turns = Json::array();
+  for (const auto& t : s.turns) {
+    Json cands = Json::array();
+    for (size_t c = 0; c < t.candidates.size(); ++c) {
+      const auto& cand = t.candidates[c];
+      std::string dir = turn_dir(repo, s.id, t.number, static_cast<int>(t.candidates.size()), static_cast<int>(c));
+      std::error_code ec;
+      cands.push_back({{"skill_source", cand.skill_source}, {"task_code", cand.task_code}, {"rollout", rollout_json(cand.rollout)},
+                       {"bug_fix", cand.bug_fix}, {"playback", fs::is_regular_file(dir + "/playback.json", ec)},
+                       {"pictures", fs::is_regular_file(dir + "/end.png", ec)}});
+    }
+    // The code diff against the turn this one continued from (its chosen attempt).
+    std::string before;
+    for (const auto& p : s.turns)
+      if (p.number == t.continues) before = p.current().skill_source;
+    Json prior = Json::array();
+    for (const auto& p : t.prior)
+      prior.push_back({{"task", p.task}, {"instruction", p.instruction}, {"skill", p.skill}, {"result", p.result}, {"reason", p.reason}});
+    turns.push_back({{"number", t.number}, {"continues", t.continues}, {"event", t.event}, {"text", t.text}, {"chosen", t.chosen},
+                     {"commit", t.commit}, {"candidates", cands}, {"prior", prior},
+                     {"diff", t.continues > 0 ? engine::text_diff(before, t.current().skill_source, format::skill_source_path(s.skill)) : ""}});
+  }
+  return Json{{"id", s.id}, {"skill", s.skill}, {"instruction", s.instruction}, {"branch", s.branch}, {"status", s.status},
+              {"seed", s.seed}, {"scene", format::to_json(s.scene)}, {"turns", turns}};
+}
+
+Result<Json> undo_op(engine::Repo& repo, const httplib::Request& req) {
+  SKL_TRY(Json body, format::parse_json(req.body, "the request"));
+  if (!body.is_object()) return Error::invalid("the request is a JSON object, as {\"op\": \"<the op's id>\"}");
+  // The op the page showed as the newest: refused when another came meanwhile (from the CLI).
+  std::string expected = body.value("op", std::string());
+  SKL_TRY(auto ops, engine::op_log(repo, 1));
+  if (ops.empty()) return Error::invalid("there is nothing to undo");
+  if (!expected.empty() && ops.front().id != expected)
+    return Error::conflict("the repository moved since the page was drawn: the newest operation is now '" + ops.front().description + "'",
+                           "look again, then undo");
+  SKL_TRY(engine::UndoResult u, engine::undo_reopening(repo));
+  return Json{{"undone", {{"id", u.undone.id}, {"kind", u.undone.kind}, {"description", u.undone.description}}},
+              {"session_reopened", u.session_reopened}};
+}
+
+}  // namespace
+
+void install_routes(httplib::Server& server, const ServeOptions& options) {
+  auto wrap = [options](Handler h) {
+    return [options, h](const httplib::Request& req, httplib::Response& res) {
+      auto repo = engine::Repo::open(options.repo_dir, options.op);
+      if (!repo) return fail(res, repo.error());
+      Result<Json> out = h(*repo, req);
+      if (!out) return fail(res, out.error());
+      send_json(res, *out);
+    };
+  };
+  server.Get("/api/state", wrap(state));
+  server.Get("/api/library", wrap(library));
+  server.Get("/api/search", wrap(search));
+  server.Get("/api/skill", wrap(skill));
+  server.Get("/api/diff", wrap(diff));
+  server.Get("/api/history", wrap(history));
+  server.Get("/api/sessions", wrap(sessions));
+  server.Get("/api/session", wrap(session));
+  server.Post("/api/undo", wrap(undo_op));
+
+  // A turn's files: ?id=SESSION&turn=N[&candidate=C]&file=playback.json|start.png|end.png|rollout.gif
+  server.Get("/api/turn-file", [options](const httplib::Request& req, httplib::Response& res) {
+    auto repo = engine::Repo::open(options.repo_dir, options.op);
+    if (!repo) return fail(res, repo.error());
+    std::string id = param(req, "id"), file = param(req, "file");
+    static const std::vector<std::string> files = {"playback.json", "start.png", "end.png", "rollout.gif"};
+    if (!session_id_ok(id)) return send_error(res, 400, "no session '" + id + "'", "");
+    if (std::find(files.begin(), files.end(), file) == files.end())
+      return send_error(res, 400, "file is one of playback.json, start.png, end.png, rollout.gif", "");
+    auto turn = int_param(req, "turn", 1, 100000, 0);
+    auto cand = int_param(req, "candidate", 0, 64, 0);
+    if (!turn) return fail(res, turn.error());
+    if (!cand) return fail(res, cand.error());
+    auto s = engine::load_session(*repo, id);
+    if (!s) return fail(res, s.error());
+    const engine::Turn* t = nullptr;
+    for (const auto& x : s->turns)
+      if (x.number == *turn) t = &x;
+    if (!t || static_cast<size_t>(*cand) >= t->candidates.size())
+      return send_error(res, 404, "session " + id + " has no turn " + std::to_string(*turn) + " candidate " + std::to_string(*cand), "");
+    std::string path = turn_dir(*repo, id, *turn, static_cast<int>(t->candidates.size()), *cand) + "/" + file;
+    auto bytes = engine::read_untrusted_file(path, 64u << 20, "64 MB");
+    if (!bytes) return send_error(res, 404, "no " + file + " for this turn (it was rolled out without pictures)", "");
+    res.set_content(*bytes, file == "playback.json" ? "application/json" : file == "rollout.gif" ? "image/gif" : "image/png");
+  });
+
+  // A task's initial scene, drawn: ?id=TASK
+  server.Get("/api/task-picture", [options](const httplib::Request& req, httplib::Response& res) {
+    auto repo = engine::Repo::open(options.repo_dir, options.op);
+    if (!repo) return fail(res, repo.error());
+    auto t = engine::find_task(*repo, param(req, "id"));
+    if (!t) return fail(res, t.error());
+    auto png = sim::encode_png(sim::render(sim::frame_with_arm(t->task.scene, sim::home_joints()), sim::View::perspective, 320, 240));
+    if (!png) return fail(res, png.error());
+    res.set_content(std::string(png->begin(), png->end()), "image/png");
+  });
+}
+
+}  // namespace skl::web
