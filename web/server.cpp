@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include <array>
+#include <chrono>
 #include <condition_variable>
 #include <cstdio>
 #include <mutex>
@@ -228,6 +229,15 @@ Result<std::unique_ptr<Workbench>> Workbench::start(ServeOptions options) {
     i.stopped = true;
     i.stopped_cv.notify_all();
   });
+  // Serving before returning: a stop() that came before the listening loop began would find
+  // nothing to stop, and the loop would then run on (and the join wait) for ever.
+  for (int k = 0; k < 5000 && !i.server.is_running(); ++k) {
+    {
+      std::lock_guard<std::mutex> lock(i.mutex);
+      if (i.stopped) break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
   return std::unique_ptr<Workbench>(new Workbench(std::move(impl)));
 }
 
