@@ -156,7 +156,7 @@ contains "$ERR" "error: the instruction is empty"
 expect_rc 2 skl search "stack" -k 0
 expect_rc 2 skl search "stack" --skills-only --tasks-only
 expect_rc 2 skl search "stack" --branch nosuch
-contains "$ERR" "error: no branch named 'nosuch'"
+contains "$ERR" "error: no branch or commit 'nosuch'"
 expect_rc 2 skl search
 same_repo
 echo ok
