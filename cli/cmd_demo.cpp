@@ -90,7 +90,7 @@ int run_demo(const DemoOptions& o) {
   tc.llm = &*llm;
   tc.runtime = &*rt;
   ensure_skl_dir(repo->workdir());
-  tc.pictures_dir = dir + "/.skl/sessions";
+  tc.pictures_dir = dir + "/" + engine::k_session_pictures;
 
   say("skl demo: a fresh skill library in " + dir);
   say("The LLM's answers are replayed from a cassette of scripted answers written by the skl developers");

@@ -61,7 +61,7 @@ Result<std::unique_ptr<Context>> make_context(engine::Repo& repo, const TeachOpt
   c->ctx.candidates = o.candidates;
   c->ctx.bug_fix_attempts = o.bug_fix;
   ensure_skl_dir(repo.workdir());
-  c->ctx.pictures_dir = repo.workdir() + ".skl/sessions";
+  c->ctx.pictures_dir = repo.workdir() + engine::k_session_pictures;
   c->ctx.progress = [json = o.json](const std::string& s) {
     if (!json) note(s);
   };

@@ -113,7 +113,7 @@ std::string user_of(RepoImpl& r) {
 // operation, under the writer lock and after write_op recorded any change made outside skl (plain
 // git, or a skl killed between its ref update and its op record): so undo takes back what really
 // happened last, and another writer cannot slip in between choosing the operation and reversing it.
-Result<UndoResult> undo_or_redo(Repo& repo, bool undoing) {
+Result<UndoResult> undo_or_redo(Repo& repo, bool undoing, const std::string& expected_op) {
   RepoImpl& r = repo.impl();
   if (std::filesystem::exists(r.skl_dir + "merge.json"))
     return Error::conflict("a merge is in progress", "finish it with 'skl merge --continue' or 'skl merge --abort' first");
@@ -129,6 +129,9 @@ Result<UndoResult> undo_or_redo(Repo& repo, bool undoing) {
     if (!undoing && undone.empty())
       return Error::invalid("nothing to redo", "'skl redo' re-applies what 'skl undo' reversed");
     const StoredOp& op = chain[undoing ? done.back() : undone.back()];
+    if (!expected_op.empty() && op.rec.id != expected_op)
+      return Error::conflict("the repository moved: " + kind + " would now reverse '" + op.rec.description + "'",
+                             "look at the operation log again ('skl op log'), then " + kind);
     result.undone = op.rec;
     description = kind + " " + op.rec.description;
     target = op.rec.id;
@@ -208,8 +211,16 @@ Result<std::vector<OpRecord>> op_log(Repo& repo, size_t limit) {
   return out;
 }
 
-Result<UndoResult> undo(Repo& repo) { return undo_or_redo(repo, true); }
+Result<UndoResult> undo(Repo& repo, const std::string& expected_op) { return undo_or_redo(repo, true, expected_op); }
 
-Result<UndoResult> redo(Repo& repo) { return undo_or_redo(repo, false); }
+Result<UndoResult> redo(Repo& repo) { return undo_or_redo(repo, false, ""); }
+
+Result<std::optional<OpRecord>> undo_target(Repo& repo) {
+  auto chain = read_chain(repo.impl());
+  std::vector<size_t> done, undone;
+  stacks(chain, done, undone);
+  if (done.size() <= 1) return std::optional<OpRecord>{};
+  return std::optional<OpRecord>{chain[done.back()].rec};
+}
 
 }  // namespace skl::engine

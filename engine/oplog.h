@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -39,7 +40,11 @@ struct UndoResult {
   std::vector<RefChange> changes;  // what this undo/redo did to the refs
   std::string session_reopened;    // undo_reopening / redo_reopening: the session made current again
 };
-Result<UndoResult> undo(Repo& repo);
+// `expected_op`: the id of the operation the caller means to undo (a page that showed it); when
+// another is the last one by the time the writer lock is held, a conflict and nothing changes.
+Result<UndoResult> undo(Repo& repo, const std::string& expected_op = "");
 Result<UndoResult> redo(Repo& repo);
+// The operation undo would reverse now (none: nothing to undo).
+Result<std::optional<OpRecord>> undo_target(Repo& repo);
 
 }  // namespace skl::engine

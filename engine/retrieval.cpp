@@ -1173,7 +1173,9 @@ static Result<RetrievalResult> search_once(Repo& repo, const RetrievalQuery& q, 
   } else {
     // Any other revision (a tag, a commit, main~3) is indexed on its own, not through a branch.
     auto commit = resolve_commit(repo, rev);
-    if (!commit) return Error::not_found("no branch or commit '" + rev + "'", "run 'skl branch' to list the branches");
+    if (!commit && commit.error().kind == ErrorKind::not_found)
+      return Error::not_found("no branch or commit '" + rev + "'", "run 'skl branch' to list the branches");
+    if (!commit) return commit.error();  // a revision that names no commit (a tree, a blob)
     pin = *commit;
   }
   Index& index = r.updated_index();

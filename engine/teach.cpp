@@ -1,6 +1,5 @@
 #include "engine/teach.h"
 
-
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
@@ -322,8 +321,7 @@ std::vector<PriorResult> prior_results(Repo& repo, const Session& s, const std::
 Status finish_turn(Repo& repo, TeachContext& ctx, const Session& s, Turn& t) {
   for (size_t i = 0; i < t.candidates.size(); ++i) {
     Candidate& c = t.candidates[i];
-    std::string dir = ctx.pictures_dir.empty() ? "" : ctx.pictures_dir + "/" + s.id + "/turn-" + std::to_string(t.number) +
-                                                          (t.candidates.size() > 1 ? "-" + std::to_string(i + 1) : "");
+    std::string dir = ctx.pictures_dir.empty() ? "" : turn_pictures_dir(ctx.pictures_dir, s.id, t.number, t.candidates.size(), i);
     if (ctx.progress) ctx.progress("rolling out" + (t.candidates.size() > 1 ? " candidate " + std::to_string(i + 1) : std::string()) + "…");
     SKL_TRY(c.rollout, roll_out(repo, ctx, s, c, dir));
     for (int fix = 0; fix < ctx.bug_fix_attempts && !c.rollout.ok && ctx.llm && c.rollout.error.find("limit") != 0; ++fix) {
@@ -509,6 +507,15 @@ Status commit_turn(Repo& repo, Session& s, Turn& t, const std::string& model, co
     return ok();
   });
 }
+
+}  // namespace
+
+std::string turn_pictures_dir(const std::string& pictures_dir, const std::string& session_id, int turn, size_t candidates,
+                              size_t candidate) {
+  return pictures_dir + "/" + session_id + "/turn-" + std::to_string(turn) + (candidates > 1 ? "-" + std::to_string(candidate + 1) : "");
+}
+
+namespace {
 
 Status set_current(RepoImpl& r, const std::string& id) {
   std::string path = current_file(r);
@@ -1090,9 +1097,9 @@ std::string reopen_session(Repo& repo, const std::map<std::string, std::string>&
 
 }  // namespace
 
-Result<UndoResult> undo_reopening(Repo& repo) {
+Result<UndoResult> undo_reopening(Repo& repo, const std::string& expected_op) {
   auto sessions = session_states(repo);
-  SKL_TRY(UndoResult r, undo(repo));
+  SKL_TRY(UndoResult r, undo(repo, expected_op));
   r.session_reopened = reopen_session(repo, sessions);
   return r;
 }

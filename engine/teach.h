@@ -68,6 +68,14 @@ struct Session {
   std::string ref() const { return "refs/skl/sessions/" + id; }
 };
 
+// Where the teaching commands (and skl demo) keep turn pictures, under the working tree; skl serve
+// reads them from there.
+inline constexpr const char* k_session_pictures = ".skl/sessions";
+// A turn's pictures and playback under a pictures directory: DIR/<session>/turn-N, or turn-N-C
+// for candidate C (1-based) of several.
+std::string turn_pictures_dir(const std::string& pictures_dir, const std::string& session_id, int turn, size_t candidates,
+                              size_t candidate);
+
 struct TeachContext {
   LlmClient* llm = nullptr;         // needed by generate, correct, hint, retry
   runtime::Runtime* runtime = nullptr;
@@ -149,7 +157,7 @@ Result<CommitResult> abandon(Repo& repo, const std::string& note);
 // skl undo / redo as every front end does them: an undone accept or abandon opens its session
 // again, and with no other session current it becomes the current one, so the turn commands and
 // accept act on it as before (UndoResult::session_reopened names it).
-Result<UndoResult> undo_reopening(Repo& repo);
+Result<UndoResult> undo_reopening(Repo& repo, const std::string& expected_op = "");
 Result<UndoResult> redo_reopening(Repo& repo);
 // Saves the current turn's final scene as scenes/NAME.json on the branch.
 Result<CommitResult> save_scene(Repo& repo, const std::string& name, const format::Scene& scene);

@@ -73,32 +73,52 @@ Json row_json(const engine::LogRow& r) {
           {"subject", r.subject}, {"body", r.body}, {"trailers", r.trailers}, {"event", r.event}, {"skills", r.skills}};
 }
 
+// The last recorded test results at `commit` (its test note), if any.
+Result<std::optional<Json>> results_at(engine::Repo& repo, const std::string& commit) {
+  if (commit.empty()) return std::optional<Json>{};
+  return engine::recorded_results(repo, commit);
+}
+
+// A skill's tasks, each with its last recorded result (`last`) when the note has one.
+Json tasks_json(const std::vector<engine::TaskEntry>& tasks, const std::string& skill_id, const std::optional<Json>& note) {
+  Json out = Json::array();
+  for (const auto& t : tasks) {
+    if (t.task.skill_id != skill_id) continue;
+    Json tj = {{"id", t.task.id}, {"instruction", t.task.instruction}, {"checks", t.task.checks}, {"known_bad", t.task.known_bad}};
+    if (note && note->contains("tasks") && (*note)["tasks"].contains(t.task.id)) tj["last"] = (*note)["tasks"][t.task.id];
+    out.push_back(tj);
+  }
+  return out;
+}
+
 Json rollout_json(const engine::TurnRollout& t) {
   return {{"ok", t.ok}, {"error", t.error}, {"account", t.account}, {"messages", t.messages}, {"warnings", t.warnings}};
 }
 
-// A repository's state as the page polls it: every ref and HEAD, digested.
+// A repository's state as the page polls it every two seconds: the branch and its tip, the
+// sessions and the last operation, digested (no working-tree scan: skl status does that).
 Result<Json> state(engine::Repo& repo, const httplib::Request&) {
-  SKL_TRY(engine::StatusReport st, engine::status(repo));
+  engine::LogRequest lq;
+  lq.limit = 1;
+  lq.with_body = false;
+  SKL_TRY(engine::LogResult log, engine::log(repo, lq));
+  std::string branch = log.branch_ref.rfind("refs/heads/", 0) == 0 ? log.branch_ref.substr(11) : "";
   SKL_TRY(auto sessions, engine::list_sessions(repo));
-  std::string current, all = st.branch + " " + st.head + "\n";
+  std::string current, all = branch + " " + log.head + "\n";
   for (const auto& s : sessions) {
     all += s.id + " " + s.head + " " + s.status + "\n";
     if (s.current) current = s.id;
   }
   SKL_TRY(auto ops, engine::op_log(repo, 1));
   if (!ops.empty()) all += "op " + ops.front().id + "\n";
-  return Json{{"state", format::sha256_hex(all)}, {"branch", st.branch}, {"head", st.head}, {"head_subject", st.head_subject},
-              {"session", current}, {"workdir", repo.workdir()}};
+  return Json{{"state", format::sha256_hex(all)}, {"branch", branch}, {"head", log.head},
+              {"head_subject", log.rows.empty() ? "" : log.rows.front().subject}, {"session", current}, {"workdir", repo.workdir()}};
 }
 
 Result<Json> library(engine::Repo& repo, const httplib::Request&) {
   SKL_TRY(engine::StatusReport st, engine::status(repo));
   SKL_TRY(auto tasks, engine::list_tasks(repo, ""));
-  std::optional<Json> note;
-  if (!st.head.empty()) {
-    SKL_TRY(note, engine::recorded_results(repo, st.head));
-  }
+  SKL_TRY(std::optional<Json> note, results_at(repo, st.head));
   std::map<std::string, std::vector<std::string>> callers;
   for (const auto& s : st.skills)
     for (const auto& c : s.calls) callers[c].push_back(s.name);
@@ -106,14 +126,7 @@ Result<Json> library(engine::Repo& repo, const httplib::Request&) {
   for (const auto& s : st.skills) {
     Json j = summary_json(s);
     j["callers"] = callers[s.name];
-    Json ts = Json::array();
-    for (const auto& t : tasks) {
-      if (t.task.skill_id != s.id) continue;
-      Json tj = {{"id", t.task.id}, {"instruction", t.task.instruction}, {"known_bad", t.task.known_bad}};
-      if (note && note->contains("tasks") && (*note)["tasks"].contains(t.task.id)) tj["last"] = (*note)["tasks"][t.task.id];
-      ts.push_back(tj);
-    }
-    j["tasks"] = ts;
+    j["tasks"] = tasks_json(tasks, s.id, note);
     skills.push_back(j);
   }
   return Json{{"branch", st.branch}, {"head", st.head}, {"head_subject", st.head_subject}, {"skills", skills},
@@ -147,17 +160,8 @@ Result<Json> skill(engine::Repo& repo, const httplib::Request& req) {
   Json versions = Json::array();
   for (const auto& r : log.rows) versions.push_back(row_json(r));
   SKL_TRY(auto tasks, engine::list_tasks(repo, ""));
-  std::optional<Json> note;
-  if (!log.head.empty()) {
-    SKL_TRY(note, engine::recorded_results(repo, log.head));
-  }
-  Json ts = Json::array();
-  for (const auto& t : tasks)
-    if (t.task.skill_id == v.id) {
-      Json tj = {{"id", t.task.id}, {"instruction", t.task.instruction}, {"checks", t.task.checks}, {"known_bad", t.task.known_bad}};
-      if (note && note->contains("tasks") && (*note)["tasks"].contains(t.task.id)) tj["last"] = (*note)["tasks"][t.task.id];
-      ts.push_back(tj);
-    }
+  SKL_TRY(std::optional<Json> note, results_at(repo, log.head));
+  Json ts = tasks_json(tasks, v.id, note);
   return Json{{"id", v.id}, {"name", v.name}, {"status", v.status}, {"description", v.description}, {"source", v.source},
               {"commit", v.commit}, {"version", v.version}, {"version_count", v.version_count}, {"version_commit", v.version_commit},
               {"event", v.event}, {"calls", v.calls}, {"callers", v.callers}, {"log", versions}, {"tasks", ts}};
@@ -192,8 +196,10 @@ Result<Json> history(engine::Repo& repo, const httplib::Request& req) {
   Json oj = Json::array();
   for (const auto& o : ops) oj.push_back({{"id", o.id}, {"kind", o.kind}, {"description", o.description}, {"command", o.command},
                                           {"user", o.user}, {"time", o.time}, {"target", o.target}});
-  SKL_TRY(engine::StatusReport st, engine::status(repo));
-  return Json{{"branch", st.branch}, {"head", log.head}, {"commits", rows}, {"ops", oj}};
+  SKL_TRY(std::optional<engine::OpRecord> next, engine::undo_target(repo));
+  Json undo = next ? Json{{"id", next->id}, {"kind", next->kind}, {"description", next->description}} : Json(nullptr);
+  std::string branch = log.branch_ref.rfind("refs/heads/", 0) == 0 ? log.branch_ref.substr(11) : "";
+  return Json{{"branch", branch}, {"head", log.head}, {"commits", rows}, {"ops", oj}, {"undo", undo}};
 }
 
 Result<Json> sessions(engine::Repo& repo, const httplib::Request&) {
@@ -205,10 +211,9 @@ Result<Json> sessions(engine::Repo& repo, const httplib::Request&) {
   return Json{{"sessions", a}};
 }
 
-// The directory of a turn's pictures and playback: .skl/sessions/<id>/turn-N[-C].
-std::string turn_dir(engine::Repo& repo, const std::string& id, int turn, int candidates, int candidate) {
-  return repo.workdir() + ".skl/sessions/" + id + "/turn-" + std::to_string(turn) +
-         (candidates > 1 ? "-" + std::to_string(candidate + 1) : "");
+// The directory of a turn's pictures and playback, where the teaching commands put them.
+std::string turn_dir(engine::Repo& repo, const std::string& id, int turn, size_t candidates, size_t candidate) {
+  return engine::turn_pictures_dir(repo.workdir() + engine::k_session_pictures, id, turn, candidates, candidate);
 }
 
 Result<Json> session(engine::Repo& repo, const httplib::Request& req) {
@@ -220,7 +225,7 @@ Result<Json> session(engine::Repo& repo, const httplib::Request& req) {
     Json cands = Json::array();
     for (size_t c = 0; c < t.candidates.size(); ++c) {
       const auto& cand = t.candidates[c];
-      std::string dir = turn_dir(repo, s.id, t.number, static_cast<int>(t.candidates.size()), static_cast<int>(c));
+      std::string dir = turn_dir(repo, s.id, t.number, t.candidates.size(), c);
       std::error_code ec;
       cands.push_back({{"skill_source", cand.skill_source}, {"task_code", cand.task_code}, {"rollout", rollout_json(cand.rollout)},
                        {"bug_fix", cand.bug_fix}, {"playback", fs::is_regular_file(dir + "/playback.json", ec)},
@@ -243,15 +248,11 @@ Result<Json> session(engine::Repo& repo, const httplib::Request& req) {
 
 Result<Json> undo_op(engine::Repo& repo, const httplib::Request& req) {
   SKL_TRY(Json body, format::parse_json(req.body, "the request"));
-  if (!body.is_object()) return Error::invalid("the request is a JSON object, as {\"op\": \"<the op's id>\"}");
-  // The op the page showed as the newest: refused when another came meanwhile (from the CLI).
-  std::string expected = body.value("op", std::string());
-  SKL_TRY(auto ops, engine::op_log(repo, 1));
-  if (ops.empty()) return Error::invalid("there is nothing to undo");
-  if (!expected.empty() && ops.front().id != expected)
-    return Error::conflict("the repository moved since the page was drawn: the newest operation is now '" + ops.front().description + "'",
-                           "look again, then undo");
-  SKL_TRY(engine::UndoResult u, engine::undo_reopening(repo));
+  // The operation the page showed as the one undo reverses: the engine refuses, under the writer
+  // lock, when another has become it meanwhile (the CLI changed something).
+  if (!body.is_object() || !body.contains("op") || !body["op"].is_string() || body["op"].get<std::string>().empty())
+    return Error::invalid("the request names the operation to undo, as {\"op\": \"<its id>\"}");
+  SKL_TRY(engine::UndoResult u, engine::undo_reopening(repo, body["op"].get<std::string>()));
   return Json{{"undone", {{"id", u.undone.id}, {"kind", u.undone.kind}, {"description", u.undone.description}}},
               {"session_reopened", u.session_reopened}};
 }
@@ -298,7 +299,12 @@ void install_routes(httplib::Server& server, const ServeOptions& options) {
       if (x.number == *turn) t = &x;
     if (!t || static_cast<size_t>(*cand) >= t->candidates.size())
       return send_error(res, 404, "session " + id + " has no turn " + std::to_string(*turn) + " candidate " + std::to_string(*cand), "");
-    std::string path = turn_dir(*repo, id, *turn, static_cast<int>(t->candidates.size()), *cand) + "/" + file;
+    std::string path = turn_dir(*repo, id, *turn, t->candidates.size(), static_cast<size_t>(*cand)) + "/" + file;
+    // No directory on the way may be a link either (read_untrusted_file refuses only a linked file).
+    std::error_code ec;
+    for (fs::path p = fs::path(path).parent_path(); p.string().size() > repo->workdir().size(); p = p.parent_path())
+      if (fs::is_symlink(fs::symlink_status(p, ec)))
+        return send_error(res, 403, p.string() + " is a symbolic link; the workbench does not follow it", "");
     auto bytes = engine::read_untrusted_file(path, 64u << 20, "64 MB");
     if (!bytes) return send_error(res, 404, "no " + file + " for this turn (it was rolled out without pictures)", "");
     res.set_content(*bytes, file == "playback.json" ? "application/json" : file == "rollout.gif" ? "image/gif" : "image/png");

@@ -9,9 +9,8 @@
 
 #include <array>
 #include <chrono>
-#include <condition_variable>
+#include <atomic>
 #include <cstdio>
-#include <mutex>
 #include <thread>
 
 #include "web/assets.h"
@@ -93,9 +92,7 @@ struct Workbench::Impl {
   httplib::Server server;
   std::thread thread;
   int port = 0;
-  std::mutex mutex;
-  std::condition_variable stopped_cv;
-  bool stopped = false;
+  std::atomic<bool> stopped{false};  // the listening loop ended (or never began: a bind error)
 
   bool own_host(const std::string& host) const {
     return host == "127.0.0.1:" + std::to_string(port) || host == "localhost:" + std::to_string(port);
@@ -225,19 +222,11 @@ Result<std::unique_ptr<Workbench>> Workbench::start(ServeOptions options) {
   }
   i.thread = std::thread([&i] {
     i.server.listen_after_bind();
-    std::lock_guard<std::mutex> lock(i.mutex);
     i.stopped = true;
-    i.stopped_cv.notify_all();
   });
   // Serving before returning: a stop() that came before the listening loop began would find
   // nothing to stop, and the loop would then run on (and the join wait) for ever.
-  for (int k = 0; k < 5000 && !i.server.is_running(); ++k) {
-    {
-      std::lock_guard<std::mutex> lock(i.mutex);
-      if (i.stopped) break;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));
-  }
+  for (int k = 0; k < 5000 && !i.server.is_running() && !i.stopped; ++k) std::this_thread::sleep_for(std::chrono::milliseconds(1));
   return std::unique_ptr<Workbench>(new Workbench(std::move(impl)));
 }
 
@@ -249,11 +238,6 @@ void Workbench::stop() {
   if (!m_impl) return;
   m_impl->server.stop();
   if (m_impl->thread.joinable()) m_impl->thread.join();
-}
-
-void Workbench::wait() {
-  std::unique_lock<std::mutex> lock(m_impl->mutex);
-  m_impl->stopped_cv.wait(lock, [this] { return m_impl->stopped; });
 }
 
 }  // namespace skl::web

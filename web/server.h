@@ -41,7 +41,6 @@ class Workbench {
   const std::string& token() const;
   std::string url() const;  // http://127.0.0.1:PORT/?token=…
   void stop();
-  void wait();  // until stop() (from another thread or a signal handler's thread)
 
   struct Impl;
 

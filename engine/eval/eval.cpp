@@ -135,7 +135,10 @@ Result<EvalRun> run_eval(const Suite& suite, const EvalOptions& o, TeachContext&
     }
     // Resolved once: every attempt retrieves from this commit, even if the branch moves meanwhile.
     auto commit = resolve_commit(*o.library, run.library_rev);
-    if (!commit) return Error::not_found("no branch or commit '" + run.library_rev + "' in the library", "run 'skl branch' to list the branches, 'skl log' for commits");
+    if (!commit && commit.error().kind == ErrorKind::not_found)
+      return Error::not_found("no branch or commit '" + run.library_rev + "' in the library",
+                              "run 'skl branch' to list the branches, 'skl log' for commits");
+    if (!commit) return commit.error();
     run.library_commit = *commit;
     SKL_TRY(library_skills, skill_sources(*o.library, run.library_commit));
   }

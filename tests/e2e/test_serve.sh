@@ -59,6 +59,15 @@ contains "$DOM" "accept place_next_to"
 contains "$DOM" 'id="undo"'
 equals "$(git rev-parse HEAD)" "$HEAD_BEFORE" "nothing changed by looking"
 
+# A turn's files are read only from real directories under .skl/sessions: a turn directory that
+# is a link to elsewhere (planted in the working tree) is refused, not followed.
+turn_file() { curl -s -o /dev/null -w '%{http_code}' -H "X-Skl-Token: $TOKEN" "$BASE/api/turn-file?id=$SESSION&turn=1&file=end.png"; }
+equals "$(turn_file)" "200" "turn 1's end picture"
+mkdir -p "$SANDBOX/elsewhere" && cp ".skl/sessions/$SESSION/turn-1/end.png" "$SANDBOX/elsewhere/"
+mv ".skl/sessions/$SESSION/turn-1" "$SANDBOX/turn-1.real" && ln -s "$SANDBOX/elsewhere" ".skl/sessions/$SESSION/turn-1"
+equals "$(turn_file)" "403" "a linked turn directory"
+rm ".skl/sessions/$SESSION/turn-1" && mv "$SANDBOX/turn-1.real" ".skl/sessions/$SESSION/turn-1"
+
 # The CLI moves the repository: the state the page polls changes, the library shows it.
 state() { curl -s -H "X-Skl-Token: $TOKEN" "$BASE/api/state" | /usr/bin/python3 -c 'import json,sys; print(json.load(sys.stdin)["state"])'; }
 STATE=$(state)

@@ -98,7 +98,7 @@ TEST_F(WorkbenchTest, AnotherHostNameIsRefused) {
 }
 
 TEST_F(WorkbenchTest, AChangeNeedsTheWorkbenchsOriginAndJson) {
-  std::string op = get_json("/api/history")["ops"][0]["id"];
+  std::string op = get_json("/api/history")["undo"]["id"];
   std::string body = Json{{"op", op}}.dump();
   httplib::Headers no_origin = auth();
   auto r = post("/api/undo", body, no_origin);
@@ -127,7 +127,11 @@ TEST_F(WorkbenchTest, AChangeNeedsTheWorkbenchsOriginAndJson) {
   EXPECT_EQ(del->status, 405);
   // None of that changed anything.
   EXPECT_EQ(skill_names(), std::vector<std::string>{"stack_blocks"});
-  EXPECT_EQ(get_json("/api/history")["ops"][0]["id"], op);
+  EXPECT_EQ(get_json("/api/history")["undo"]["id"], op);
+  r = post("/api/undo", "{}", mine);  // which operation the page meant is not optional
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 400);
+  EXPECT_NE(r->body.find("names the operation to undo"), std::string::npos) << r->body;
   // The page's own request undoes the proposal.
   r = post("/api/undo", body, mine);
   ASSERT_TRUE(r);
@@ -138,7 +142,7 @@ TEST_F(WorkbenchTest, AChangeNeedsTheWorkbenchsOriginAndJson) {
 
 TEST_F(WorkbenchTest, ARepositoryThatMovesUnderneathIsSeenAndAStaleUndoRefused) {
   Json before = get_json("/api/state");
-  std::string op = get_json("/api/history")["ops"][0]["id"];
+  std::string op = get_json("/api/history")["undo"]["id"];
   // The CLI proposes another skill while the page is open.
   reopen();
   propose("open_drawer", "Open a drawer.");
@@ -152,7 +156,7 @@ TEST_F(WorkbenchTest, ARepositoryThatMovesUnderneathIsSeenAndAStaleUndoRefused) 
   auto r = post("/api/undo", Json{{"op", op}}.dump(), mine);
   ASSERT_TRUE(r);
   EXPECT_EQ(r->status, 409);
-  EXPECT_NE(r->body.find("moved since the page was drawn"), std::string::npos) << r->body;
+  EXPECT_NE(r->body.find("the repository moved: undo would now reverse 'propose open_drawer'"), std::string::npos) << r->body;
   EXPECT_EQ(skill_names(), (std::vector<std::string>{"open_drawer", "stack_blocks"}));
   EXPECT_EQ(get_json("/api/state")["state"], after["state"]);
 }

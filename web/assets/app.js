@@ -328,11 +328,11 @@ async function sessionView(id, turnNumber) {
 async function historyView() {
   markNav('history');
   const h = await api('/api/history');
-  const undo = el('button', { class: 'action', id: 'undo', disabled: !h.ops.length }, 'Undo ' + (h.ops[0] ? '“' + h.ops[0].description + '”' : ''));
+  const undo = el('button', { class: 'action', id: 'undo', disabled: !h.undo }, h.undo ? 'Undo “' + h.undo.description + '”' : 'Nothing to undo');
   const msg = el('span', { id: 'undo-result' });
   undo.addEventListener('click', async () => {
     try {
-      const r = await post('/api/undo', { op: h.ops[0].id });
+      const r = await post('/api/undo', { op: h.undo.id });
       msg.textContent = 'undid ' + r.undone.description;
       refresh(true);
     } catch (e) { msg.textContent = e.message; msg.className = 'error'; }
