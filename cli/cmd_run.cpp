@@ -7,6 +7,7 @@
 #include "cli/common.h"
 #include "cli/rollout.h"
 #include "cli/settings.h"
+#include "engine/files.h"
 #include "engine/teach.h"
 #include "repo_format/json_io.h"
 #include "runtime/runtime.h"
@@ -33,7 +34,7 @@ int run_run(const RunOptions& o) {
   if (!llm) return report(llm.error());
   auto rt = runtime::Runtime::start();
   if (!rt) return report(rt.error());
-  ensure_skl_dir(repo->workdir());
+  engine::ensure_skl_dir(repo->workdir());
   engine::TeachContext ctx;
   ctx.llm = &*llm;
   ctx.runtime = &*rt;

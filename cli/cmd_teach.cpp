@@ -23,6 +23,7 @@
 #include "cli/rollout.h"
 #include "cli/settings.h"
 #include "cli/teaching.h"
+#include "engine/files.h"
 #include "engine/teach.h"
 #include "repo_format/json_io.h"
 #include "runtime/runtime.h"
@@ -60,8 +61,10 @@ Result<std::unique_ptr<Context>> make_context(engine::Repo& repo, const TeachOpt
   c->ctx.runtime = &*c->rt;
   c->ctx.candidates = o.candidates;
   c->ctx.bug_fix_attempts = o.bug_fix;
-  ensure_skl_dir(repo.workdir());
+  engine::ensure_skl_dir(repo.workdir());
   c->ctx.pictures_dir = repo.workdir() + engine::k_session_pictures;
+  // Ctrl-C (on_sigint) stops the turn wherever it is: the LLM call, a rollout, the earlier tasks.
+  c->ctx.cancel = &engine::llm_interrupt_flag();
   c->ctx.progress = [json = o.json](const std::string& s) {
     if (!json) note(s);
   };

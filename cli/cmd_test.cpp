@@ -10,6 +10,7 @@
 #include "cli/commands.h"
 #include "cli/common.h"
 #include "cli/rollout.h"
+#include "engine/files.h"
 #include "engine/testing.h"
 #include "repo_format/json_io.h"
 
@@ -222,7 +223,7 @@ int run_test(const TestCliOptions& c) {
   if (!repo) return report(repo.error());
   o.artifacts_dir = repo->workdir() + ".skl/artifacts";
   g_workdir = repo->workdir();
-  ensure_skl_dir(repo->workdir());
+  engine::ensure_skl_dir(repo->workdir());
   const bool tty = ::isatty(2) == 1;
   if (tty && !c.json)
     o.progress = [](int done, int total, int cached, const std::string&) {

@@ -27,33 +27,20 @@ Result<format::Scene> load_scene(const std::string& arg, engine::Repo* repo, std
     SKL_TRY(format::Json j, format::parse_json(text, arg == "-" ? "<stdin>" : arg));
     return format::scene_from_json(j, arg == "-" ? "<stdin>" : arg);
   }
-  // A saved scene, read without following a link the working tree may hold (engine/workdir.h).
-  if (repo) {
-    std::string saved = "scenes/" + arg + ".json";
-    SKL_TRY(std::optional<std::string> text, engine::read_working_file(*repo, saved));
-    if (text) {
-      SKL_TRY(format::Json j, format::parse_json(*text, repo->workdir() + saved));
-      return format::scene_from_json(j, repo->workdir() + saved);
-    }
-  }
   if (looks_like_path(arg)) return Error::not_found("no scene file '" + arg + "'", "give a scene file, a saved scene's name, or a spec such as \"3 red blocks\"");
-  auto spec = sim::scene_from_spec(arg, seed);
-  if (!spec)
-    return Error::not_found("'" + arg + "' is not a scene file" + std::string(repo ? ", a saved scene" : "") +
-                                " or a scene spec (" + spec.error().message + ")",
-                            "give a scene file, a saved scene's name, or a spec such as \"3 red blocks\"");
-  return spec;
+  return engine::named_scene(repo, arg, seed);
 }
 
 Result<SceneArg> scene_arg(const std::string& arg, engine::Repo* repo, std::uint64_t seed) {
-  auto scene = load_scene(arg, repo, seed);
-  if (scene) return SceneArg{std::move(*scene), false};
   std::error_code ec;
-  bool path = arg == "-" || looks_like_path(arg) || fs::exists(arg, ec);
-  bool words = arg.find_first_not_of(" \t\n") != std::string::npos;
-  if (path || !words || sim::looks_like_spec(arg) || scene.error().kind != ErrorKind::not_found) return scene.error();
-  return SceneArg{{}, true};
+  if (arg == "-" || looks_like_path(arg) || fs::exists(arg, ec)) {
+    SKL_TRY(format::Scene scene, load_scene(arg, repo, seed));
+    return SceneArg{std::move(scene), false};
+  }
+  SKL_TRY(engine::SceneChoice c, engine::scene_or_words(repo, arg, seed));
+  return SceneArg{std::move(c.scene), c.words};
 }
+
 Result<std::optional<engine::SceneSetup>> setup_words_scene(SceneArg& scene, engine::TeachContext& ctx, const std::string& words,
                                                             const std::string& instruction, std::uint64_t seed, bool quiet) {
   if (!scene.words) return std::optional<engine::SceneSetup>{};
@@ -89,12 +76,6 @@ std::string error_text(const runtime::CodeError& e) {
     if (!it->text.empty()) s += "\n      " + it->text;
   }
   return s;
-}
-
-void ensure_skl_dir(const std::string& workdir) {
-  std::error_code ec;
-  fs::create_directories(workdir + ".skl", ec);
-  if (!fs::exists(workdir + ".skl/.gitignore", ec)) std::ofstream(workdir + ".skl/.gitignore") << "*\n";
 }
 
 }  // namespace skl::cli

@@ -37,10 +37,6 @@ std::string scene_note(const engine::SceneSetup& setup);
 Result<std::optional<engine::SceneSetup>> setup_words_scene(SceneArg& scene, engine::TeachContext& ctx, const std::string& words,
                                                             const std::string& instruction, std::uint64_t seed, bool quiet);
 
-// Creates WORKDIR/.skl/ (pictures, artifacts) with a .gitignore of '*', so what runs leave behind
-// never shows up as a change to commit, with skl or with plain git.
-void ensure_skl_dir(const std::string& workdir);
-
 // "the code raised NameError: …" with the failing lines, innermost last.
 std::string error_text(const runtime::CodeError& e);
 

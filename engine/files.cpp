@@ -54,4 +54,10 @@ Status write_file_atomic(const std::string& path, const std::string& bytes) {
   return ok();
 }
 
+void ensure_skl_dir(const std::string& workdir) {
+  std::error_code ec;
+  std::filesystem::create_directories(workdir + ".skl", ec);
+  if (!std::filesystem::exists(workdir + ".skl/.gitignore", ec)) std::ofstream(workdir + ".skl/.gitignore") << "*\n";
+}
+
 }  // namespace skl::engine

@@ -18,4 +18,8 @@ Result<std::string> read_untrusted_file(const std::string& path, size_t max_byte
 // new one. ErrorKind::environment naming the path when it cannot be written.
 Status write_file_atomic(const std::string& path, const std::string& bytes);
 
+// Creates WORKDIR/.skl/ (pictures, artifacts, the test cache's neighbours) with a .gitignore of
+// '*', so what runs leave behind never shows up as a change to commit, with skl or with plain git.
+void ensure_skl_dir(const std::string& workdir);
+
 }  // namespace skl::engine

@@ -13,6 +13,7 @@
 #include "engine/retrieval.h"
 #include "engine/tasks.h"
 #include "engine/testing.h"
+#include "engine/workdir.h"
 #include "prompts/answer.h"
 #include "prompts/prompts.h"
 #include "repo_format/message.h"
@@ -20,12 +21,16 @@
 #include "sim/account.h"
 #include "sim/pictures.h"
 #include "sim/playback.h"
+#include "sim/scene_spec.h"
 
 namespace skl::engine {
 namespace {
 
 namespace fs = std::filesystem;
 using format::Json;
+
+// A turn stopped through TeachContext::cancel, worded as an interrupted LLM call is.
+Error interrupted_error() { return Error::failed("interrupted", "the turn was stopped; the session is unchanged"); }
 
 
 std::string session_file(const std::string& id) { return "sessions/" + id + "/session.json"; }
@@ -297,9 +302,13 @@ std::string outcome_text(const Candidate& c) {
 }
 
 // The prior tasks of the skill (and its callers) with this version.
-std::vector<PriorResult> prior_results(Repo& repo, const Session& s, const std::string& source,
-                                       const std::function<void(const PriorResult&)>& on_prior = {}) {
+// A run stopped by ctx.cancel is that error (the turn is not recorded); any other failure of the
+// run as a whole is one ERROR row, so the turn still shows.
+Result<std::vector<PriorResult>> prior_results(Repo& repo, const TeachContext& ctx, const Session& s, const std::string& source) {
+  if (ctx.cancelled()) return interrupted_error();
+  const auto& on_prior = ctx.on_prior;
   TestOptions o;
+  o.cancel = ctx.cancel;
   o.rev = s.base_commit;
   o.skills = {s.skill};
   o.skill_sources = {{s.skill, source}};
@@ -308,6 +317,7 @@ std::vector<PriorResult> prior_results(Repo& repo, const Session& s, const std::
     o.on_result = [&](const TaskResult& r) { on_prior({r.task_id, r.instruction, r.skill, std::string(to_string(r.outcome)), r.reason}); };
   std::vector<PriorResult> out;
   auto run = run_tests(repo, o);
+  if (!run && ctx.cancelled()) return interrupted_error();
   if (!run) {
     out.push_back({"", "", s.skill, "ERROR", "the earlier tasks could not be run: " + run.error().message});
     return out;
@@ -322,6 +332,7 @@ Status finish_turn(Repo& repo, TeachContext& ctx, const Session& s, Turn& t) {
   for (size_t i = 0; i < t.candidates.size(); ++i) {
     Candidate& c = t.candidates[i];
     std::string dir = ctx.pictures_dir.empty() ? "" : turn_pictures_dir(ctx.pictures_dir, s.id, t.number, t.candidates.size(), i);
+    if (ctx.cancelled()) return interrupted_error();
     if (ctx.progress) ctx.progress("rolling out" + (t.candidates.size() > 1 ? " candidate " + std::to_string(i + 1) : std::string()) + "…");
     SKL_TRY(c.rollout, roll_out(repo, ctx, s, c, dir));
     for (int fix = 0; fix < ctx.bug_fix_attempts && !c.rollout.ok && ctx.llm && c.rollout.error.find("limit") != 0; ++fix) {
@@ -334,6 +345,7 @@ Status finish_turn(Repo& repo, TeachContext& ctx, const Session& s, Turn& t) {
       if (!g) break;  // the first code stays, with its error
       Candidate fixed = g->candidates.front();
       fixed.bug_fix = "automatic bug fix of: " + first_line(c.rollout.error, 200);
+      if (ctx.cancelled()) return interrupted_error();
       SKL_TRY(fixed.rollout, roll_out(repo, ctx, s, fixed, dir));
       t.transcript["bug_fix"] = g->transcript;
       c = fixed;
@@ -341,7 +353,7 @@ Status finish_turn(Repo& repo, TeachContext& ctx, const Session& s, Turn& t) {
   }
   if (ctx.on_rollouts) ctx.on_rollouts(s, t);
   if (ctx.progress) ctx.progress("running the skill's earlier tasks…");
-  t.prior = prior_results(repo, s, t.current().skill_source, ctx.on_prior);
+  SKL_TRY(t.prior, prior_results(repo, ctx, s, t.current().skill_source));
   return ok();
 }
 
@@ -796,7 +808,7 @@ Result<Session> pick(Repo& repo, TeachContext& ctx, int candidate) {
   t.commit.clear();
   if (ctx.on_rollouts) ctx.on_rollouts(s, t);
   if (ctx.progress) ctx.progress("running the skill's earlier tasks…");
-  t.prior = prior_results(repo, s, t.current().skill_source, ctx.on_prior);
+  SKL_TRY(t.prior, prior_results(repo, ctx, s, t.current().skill_source));
   SKL_TRY_STATUS(commit_turn(repo, s, t, "", "", false));
   s.turns.push_back(std::move(t));
   return s;
@@ -853,6 +865,9 @@ Result<AcceptResult> accept(Repo& repo, TeachContext& ctx, bool force) {
   TestOptions o;
   o.skills = {s.skill};
   o.skill_sources = {{s.skill, source}};
+  o.cancel = ctx.cancel;
+  if (ctx.on_prior)
+    o.on_result = [&](const TaskResult& r) { ctx.on_prior({r.task_id, r.instruction, r.skill, std::string(to_string(r.outcome)), r.reason}); };
   SKL_TRY(TestRun run, run_tests(repo, o));
   for (const auto& t : run.results)  // a task whose recorded data is known to be wrong does not count
     if (t.outcome != Outcome::pass && t.outcome != Outcome::skip && t.known_bad.empty())
@@ -1046,6 +1061,31 @@ Result<CommitResult> save_run(Repo& repo, const RunResult& run, std::string* tas
   nt.task.provenance = {{"source", "run"}, {"model", run.model}, {"prompt", run.prompt_sha}};
   nt.message = "Saved from skl run" + (run.hint.empty() ? std::string() : " (hint: " + run.hint + ")") + ".";
   return add_task(repo, nt, task_id);
+}
+
+Result<format::Scene> named_scene(Repo* repo, const std::string& text, std::uint64_t seed) {
+  if (repo && format::check_scene_name(text)) {
+    std::string saved = "scenes/" + text + ".json";
+    SKL_TRY(std::optional<std::string> file, read_working_file(*repo, saved));
+    if (file) {
+      SKL_TRY(Json j, format::parse_json(*file, repo->workdir() + saved));
+      return format::scene_from_json(j, repo->workdir() + saved);
+    }
+  }
+  auto spec = sim::scene_from_spec(text, seed);
+  if (!spec)
+    return Error::not_found("'" + text + "' is not a scene file" + std::string(repo ? ", a saved scene" : "") + " or a scene spec (" +
+                                spec.error().message + ")",
+                            "give a scene file, a saved scene's name, or a spec such as \"3 red blocks\"");
+  return spec;
+}
+
+Result<SceneChoice> scene_or_words(Repo* repo, const std::string& text, std::uint64_t seed) {
+  auto scene = named_scene(repo, text, seed);
+  if (scene) return SceneChoice{std::move(*scene), false};
+  bool words = text.find_first_not_of(" \t\n") != std::string::npos;
+  if (!words || sim::looks_like_spec(text) || scene.error().kind != ErrorKind::not_found) return scene.error();
+  return SceneChoice{{}, true};
 }
 
 Result<CommitResult> save_scene(Repo& repo, const std::string& name, const format::Scene& scene_in) {

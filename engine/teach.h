@@ -6,6 +6,7 @@
 // session into the branch, so `git log` shows every correction.
 #pragma once
 
+#include <atomic>
 #include <functional>
 #include <optional>
 #include <string>
@@ -91,6 +92,12 @@ struct TeachContext {
   // committed. Unset: nothing is reported early.
   std::function<void(const Session& session, const Turn& turn)> on_rollouts;
   std::function<void(const PriorResult&)> on_prior;
+  // Set (from any thread) to stop the turn: no further rollout starts, the earlier tasks' run
+  // stops, and the turn ends as ErrorKind::failed "interrupted" without being recorded (the
+  // session stays as it was). LLM calls stop on engine::llm_interrupt_flag(), which a front end
+  // sets with it (the CLI's Ctrl-C sets that flag, and this points at it). Null: never.
+  const std::atomic<bool>* cancel = nullptr;
+  bool cancelled() const { return cancel && cancel->load(); }
 };
 
 // A scene set up from words (SPEC §8): the task_setup prompt, the answer parsed strictly into a
@@ -159,6 +166,19 @@ Result<CommitResult> abandon(Repo& repo, const std::string& note);
 // accept act on it as before (UndoResult::session_reopened names it).
 Result<UndoResult> undo_reopening(Repo& repo, const std::string& expected_op = "");
 Result<UndoResult> redo_reopening(Repo& repo);
+// A scene named in words, as skl teach and skl run read --scene after its file forms and as the
+// workbench's new-session form reads its scene field: a saved scene's name (scenes/NAME.json in
+// the working tree, read without following a link; needs `repo`), else a compact spec laid out
+// with `seed` ("3 red blocks, 1 zone"). not_found when it is neither.
+Result<format::Scene> named_scene(Repo* repo, const std::string& text, std::uint64_t seed);
+// named_scene, or else words for the task-setup prompt (`words` true, `scene` empty; set it up
+// with setup_scene). A text that looks like a spec but does not read ("4 blu blocks",
+// sim::looks_like_spec) is named_scene's error, as is empty text.
+struct SceneChoice {
+  format::Scene scene;
+  bool words = false;
+};
+Result<SceneChoice> scene_or_words(Repo* repo, const std::string& text, std::uint64_t seed);
 // Saves the current turn's final scene as scenes/NAME.json on the branch.
 Result<CommitResult> save_scene(Repo& repo, const std::string& name, const format::Scene& scene);
 

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <cstdint>
+#include <atomic>
 #include <functional>
 #include <map>
 #include <optional>
@@ -45,6 +46,9 @@ struct TestOptions {
   std::function<void(int done, int total, int cached, const std::string& last)> progress;
   // Called with each task's result as it is known (from the calling thread, with progress).
   std::function<void(const TaskResult&)> on_result;
+  // Set from any thread to stop the run: no further rollout starts, those running are stopped,
+  // and run_tests returns ErrorKind::failed "interrupted" (nothing is cached for them). Null: never.
+  const std::atomic<bool>* cancel = nullptr;
 };
 
 struct TrialResult {
