@@ -13,6 +13,7 @@
 #include "cli/demo_files.h"
 #include "cli/rollout.h"
 #include "cli/settings.h"
+#include "engine/files.h"
 #include "engine/teach.h"
 #include "engine/tasks.h"
 #include "runtime/runtime.h"
@@ -32,6 +33,8 @@ constexpr const char* k_header =
 
 struct DemoOptions {
   std::string dir, record;
+  bool serve = false, no_open = false;
+  int port = 0;
 };
 
 void say(const std::string& s) { out(s + "\n"); }
@@ -89,7 +92,7 @@ int run_demo(const DemoOptions& o) {
   engine::TeachContext tc;
   tc.llm = &*llm;
   tc.runtime = &*rt;
-  ensure_skl_dir(repo->workdir());
+  engine::ensure_skl_dir(repo->workdir());
   tc.pictures_dir = dir + "/" + engine::k_session_pictures;
 
   say("skl demo: a fresh skill library in " + dir);
@@ -173,7 +176,12 @@ int run_demo(const DemoOptions& o) {
       break;
     }
   say("\nexplore it: cd " + dir + " && skl log && git log --graph --oneline --all");
-  return 0;
+  if (!o.serve) return 0;
+  // The workbench on the demo's repository: its turns replay in 3D, and a new task can be taught
+  // from the page against the LLM the settings name (skl config; the demo's cassette is its own).
+  say("\nthe workbench for it (Ctrl-C stops it):");
+  std::fflush(stdout);
+  return serve_workbench(dir, o.port, !o.no_open);
 }
 
 }  // namespace
@@ -185,6 +193,9 @@ void setup_demo(CLI::App& app) {
   cmd->add_option("--record", o->record,
                   "Record the cassette instead, against the configured LLM (scripts/record-demo.sh)")
       ->type_name("CASSETTE");
+  cmd->add_flag("--serve", o->serve, "Then open the demo's repository in the web workbench (skl serve) until Ctrl-C");
+  cmd->add_option("--port", o->port, "With --serve: the workbench's port (default: any free one)")->type_name("N")->check(CLI::Range(0, 65535));
+  cmd->add_flag("--no-open", o->no_open, "With --serve: print the workbench's URL only");
   cmd->footer("The answers are scripted (scripts/demo/), replayed by the replay provider; nothing goes to the network.");
 }
 

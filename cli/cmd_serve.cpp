@@ -9,6 +9,7 @@
 
 #include "cli/commands.h"
 #include "cli/common.h"
+#include "cli/settings.h"
 #include "web/server.h"
 
 namespace skl::cli {
@@ -30,7 +31,9 @@ void open_browser(const std::string& url) {
   _exit(127);
 }
 
-int run_serve(const ServeOptions& o) {
+}  // namespace
+
+int serve_workbench(const std::string& dir, int port, bool open) {
   // Ctrl-C and SIGTERM end the server: wait for them on this thread, serve on the server's.
   sigset_t stop_set;
   sigemptyset(&stop_set);
@@ -39,16 +42,17 @@ int run_serve(const ServeOptions& o) {
   pthread_sigmask(SIG_BLOCK, &stop_set, nullptr);
   signal(SIGCHLD, SIG_IGN);  // the browser opener is not waited for
   web::ServeOptions so;
-  so.repo_dir = globals().dir;
+  so.repo_dir = dir;
   so.op = op_context();
-  so.port = o.port;
+  so.port = port;
   so.log = [](const std::string& line) { warn(line); };
+  so.llm_config = [] { return llm_config(); };
   auto wb = web::Workbench::start(so);
   if (!wb) return report(wb.error());
   out("skl workbench for " + std::string((*wb)->url()) + "\n");
   std::fflush(stdout);  // a script waiting for the URL reads it now
   note("serving on 127.0.0.1:" + std::to_string((*wb)->port()) + " until Ctrl-C; the URL carries the access token");
-  if (!o.no_open) open_browser((*wb)->url());
+  if (open) open_browser((*wb)->url());
   int sig = 0;
   sigwait(&stop_set, &sig);
   (*wb)->stop();
@@ -56,6 +60,8 @@ int run_serve(const ServeOptions& o) {
   return 0;
 }
 
+namespace {
+int run_serve(const ServeOptions& o) { return serve_workbench(globals().dir, o.port, !o.no_open); }
 }  // namespace
 
 void setup_serve(CLI::App& app) {

@@ -43,6 +43,9 @@ void setup_index(CLI::App& app);
 void setup_fsck(CLI::App& app);
 void setup_import(CLI::App& app);
 void setup_serve(CLI::App& app);
+// skl serve's loop, also `skl demo --serve`'s end: serves the workbench for the repository at DIR
+// until Ctrl-C or SIGTERM (exit 0); 3 when the port is taken.
+int serve_workbench(const std::string& dir, int port, bool open);
 
 // In the order `skl --help` lists them.
 inline void setup_all(CLI::App& app) {

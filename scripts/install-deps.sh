@@ -26,8 +26,8 @@ packages=(
   # the Python runtime: Debian's own python3, numpy, scipy, PIL; pybind11; seccomp
   python3-dev pybind11-dev python3-numpy python3-scipy python3-pil libseccomp-dev
   # skl serve: the HTTP server, three.js and highlight.js (compiled into skl), and the headless
-  # browser its end-to-end test drives
-  libcpp-httplib-dev libjs-three libjs-highlight.js chromium
+  # browser its end-to-end tests drive (chromium-driver: WebDriver, for the teaching session)
+  libcpp-httplib-dev libjs-three libjs-highlight.js chromium chromium-driver
   # tests
   googletest libgtest-dev git lighttpd man-db
   # skl test's JUnit output is validated against a schema (xmllint); TAP is parsed with perl's TAP::Parser

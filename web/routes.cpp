@@ -30,29 +30,12 @@ namespace {
 using format::Json;
 namespace fs = std::filesystem;
 
-int status_of(ErrorKind k) {
-  switch (k) {
-    case ErrorKind::invalid: return 400;
-    case ErrorKind::not_found: return 404;
-    case ErrorKind::conflict: return 409;
-    case ErrorKind::failed: return 422;
-    case ErrorKind::environment: return 503;
-  }
-  return 500;
-}
-
-void fail(httplib::Response& res, const Error& e) { send_error(res, status_of(e.kind), e.message, e.hint); }
+void fail(httplib::Response& res, const Error& e) { send_failure(res, e); }
 
 // A route's body: gets the repository, answers from it; an Error becomes its 4xx or 5xx.
 using Handler = std::function<Result<Json>(engine::Repo&, const httplib::Request&)>;
 
 std::string param(const httplib::Request& req, const char* name) { return req.has_param(name) ? req.get_param_value(name) : ""; }
-
-// A session id as skl makes them, and nothing that could walk out of .skl/sessions/.
-bool session_id_ok(const std::string& id) {
-  if (id.empty() || id.size() > 64) return false;
-  return std::all_of(id.begin(), id.end(), [](unsigned char c) { return std::isalnum(c) || c == '-' || c == '_'; });
-}
 
 Result<int> int_param(const httplib::Request& req, const char* name, int lo, int hi, int fallback) {
   std::string v = param(req, name);
@@ -211,39 +194,11 @@ Result<Json> sessions(engine::Repo& repo, const httplib::Request&) {
   return Json{{"sessions", a}};
 }
 
-// The directory of a turn's pictures and playback, where the teaching commands put them.
-std::string turn_dir(engine::Repo& repo, const std::string& id, int turn, size_t candidates, size_t candidate) {
-  return engine::turn_pictures_dir(repo.workdir() + engine::k_session_pictures, id, turn, candidates, candidate);
-}
-
 Result<Json> session(engine::Repo& repo, const httplib::Request& req) {
   std::string id = param(req, "id");
   if (!id.empty() && !session_id_ok(id)) return Error::invalid("no session '" + id + "'");
   SKL_TRY(engine::Session s, engine::load_session(repo, id));
-  Json turns = Json::array();
-  for (const auto& t : s.turns) {
-    Json cands = Json::array();
-    for (size_t c = 0; c < t.candidates.size(); ++c) {
-      const auto& cand = t.candidates[c];
-      std::string dir = turn_dir(repo, s.id, t.number, t.candidates.size(), c);
-      std::error_code ec;
-      cands.push_back({{"skill_source", cand.skill_source}, {"task_code", cand.task_code}, {"rollout", rollout_json(cand.rollout)},
-                       {"bug_fix", cand.bug_fix}, {"playback", fs::is_regular_file(dir + "/playback.json", ec)},
-                       {"pictures", fs::is_regular_file(dir + "/end.png", ec)}});
-    }
-    // The code diff against the turn this one continued from (its chosen attempt).
-    std::string before;
-    for (const auto& p : s.turns)
-      if (p.number == t.continues) before = p.current().skill_source;
-    Json prior = Json::array();
-    for (const auto& p : t.prior)
-      prior.push_back({{"task", p.task}, {"instruction", p.instruction}, {"skill", p.skill}, {"result", p.result}, {"reason", p.reason}});
-    turns.push_back({{"number", t.number}, {"continues", t.continues}, {"event", t.event}, {"text", t.text}, {"chosen", t.chosen},
-                     {"commit", t.commit}, {"candidates", cands}, {"prior", prior},
-                     {"diff", t.continues > 0 ? engine::text_diff(before, t.current().skill_source, format::skill_source_path(s.skill)) : ""}});
-  }
-  return Json{{"id", s.id}, {"skill", s.skill}, {"instruction", s.instruction}, {"branch", s.branch}, {"status", s.status},
-              {"seed", s.seed}, {"scene", format::to_json(s.scene)}, {"turns", turns}};
+  return session_json(repo.workdir(), s);
 }
 
 Result<Json> undo_op(engine::Repo& repo, const httplib::Request& req) {
@@ -259,7 +214,61 @@ Result<Json> undo_op(engine::Repo& repo, const httplib::Request& req) {
 
 }  // namespace
 
-void install_routes(httplib::Server& server, const ServeOptions& options) {
+int status_of(ErrorKind k) {
+  switch (k) {
+    case ErrorKind::invalid: return 400;
+    case ErrorKind::not_found: return 404;
+    case ErrorKind::conflict: return 409;
+    case ErrorKind::failed: return 422;
+    case ErrorKind::environment: return 503;
+  }
+  return 500;
+}
+
+void send_failure(httplib::Response& res, const Error& e) { send_error(res, status_of(e.kind), e.message, e.hint); }
+
+bool session_id_ok(const std::string& id) {
+  if (id.empty() || id.size() > 64) return false;
+  return std::all_of(id.begin(), id.end(), [](unsigned char c) { return std::isalnum(c) || c == '-' || c == '_'; });
+}
+
+std::string turn_dir(const std::string& workdir, const std::string& id, int turn, size_t candidates, size_t candidate) {
+  return engine::turn_pictures_dir(workdir + engine::k_session_pictures, id, turn, candidates, candidate);
+}
+
+Json turn_json(const std::string& workdir, const engine::Session& s, const engine::Turn& t) {
+  Json cands = Json::array();
+  for (size_t c = 0; c < t.candidates.size(); ++c) {
+    const auto& cand = t.candidates[c];
+    std::string dir = turn_dir(workdir, s.id, t.number, t.candidates.size(), c);
+    std::error_code ec;
+    cands.push_back({{"skill_source", cand.skill_source}, {"task_code", cand.task_code}, {"rollout", rollout_json(cand.rollout)},
+                     {"bug_fix", cand.bug_fix}, {"playback", fs::is_regular_file(dir + "/playback.json", ec)},
+                     {"pictures", fs::is_regular_file(dir + "/end.png", ec)}});
+  }
+  // The code diff against the turn this one continued from (its chosen attempt).
+  std::string before;
+  for (const auto& p : s.turns)
+    if (p.number == t.continues) before = p.current().skill_source;
+  Json prior = Json::array();
+  for (const auto& p : t.prior) prior.push_back(prior_json(p));
+  return {{"number", t.number}, {"continues", t.continues}, {"event", t.event}, {"text", t.text}, {"chosen", t.chosen},
+          {"commit", t.commit}, {"candidates", cands}, {"prior", prior},
+          {"diff", t.continues > 0 ? engine::text_diff(before, t.current().skill_source, format::skill_source_path(s.skill)) : ""}};
+}
+
+Json prior_json(const engine::PriorResult& p) {
+  return {{"task", p.task}, {"instruction", p.instruction}, {"skill", p.skill}, {"result", p.result}, {"reason", p.reason}};
+}
+
+Json session_json(const std::string& workdir, const engine::Session& s) {
+  Json turns = Json::array();
+  for (const auto& t : s.turns) turns.push_back(turn_json(workdir, s, t));
+  return {{"id", s.id}, {"skill", s.skill}, {"instruction", s.instruction}, {"branch", s.branch}, {"status", s.status},
+          {"seed", s.seed}, {"scene", format::to_json(s.scene)}, {"turns", turns}};
+}
+
+void install_routes(httplib::Server& server, const ServeOptions& options, Jobs& jobs) {
   auto wrap = [options](Handler h) {
     return [options, h](const httplib::Request& req, httplib::Response& res) {
       auto repo = engine::Repo::open(options.repo_dir, options.op);
@@ -278,6 +287,7 @@ void install_routes(httplib::Server& server, const ServeOptions& options) {
   server.Get("/api/sessions", wrap(sessions));
   server.Get("/api/session", wrap(session));
   server.Post("/api/undo", wrap(undo_op));
+  install_teach_routes(server, options, jobs);
 
   // A turn's files: ?id=SESSION&turn=N[&candidate=C]&file=playback.json|start.png|end.png|rollout.gif
   server.Get("/api/turn-file", [options](const httplib::Request& req, httplib::Response& res) {
@@ -297,9 +307,15 @@ void install_routes(httplib::Server& server, const ServeOptions& options) {
     const engine::Turn* t = nullptr;
     for (const auto& x : s->turns)
       if (x.number == *turn) t = &x;
-    if (!t || static_cast<size_t>(*cand) >= t->candidates.size())
+    // The turn after the last may be running (its rollouts done, its earlier tasks not yet): its
+    // files are there before its record, and `of` says how many candidates it has.
+    auto of = int_param(req, "of", 1, 8, 1);
+    if (!of) return fail(res, of.error());
+    size_t count = t ? t->candidates.size() : static_cast<size_t>(*of);
+    bool running = !t && *turn == static_cast<int>(s->turns.size()) + 1;
+    if ((!t && !running) || static_cast<size_t>(*cand) >= count)
       return send_error(res, 404, "session " + id + " has no turn " + std::to_string(*turn) + " candidate " + std::to_string(*cand), "");
-    std::string path = turn_dir(*repo, id, *turn, t->candidates.size(), static_cast<size_t>(*cand)) + "/" + file;
+    std::string path = turn_dir(repo->workdir(), id, *turn, count, static_cast<size_t>(*cand)) + "/" + file;
     // No directory on the way may be a link either (read_untrusted_file refuses only a linked file).
     std::error_code ec;
     for (fs::path p = fs::path(path).parent_path(); p.string().size() > repo->workdir().size(); p = p.parent_path())

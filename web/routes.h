@@ -4,13 +4,29 @@
 
 #include <httplib.h>
 
+#include "engine/teach.h"
 #include "repo_format/json_io.h"
 #include "web/server.h"
 
 namespace skl::web {
 
-void install_routes(httplib::Server& server, const ServeOptions& options);
+class Jobs;
+
+void install_routes(httplib::Server& server, const ServeOptions& options, Jobs& jobs);
+// The teaching actions and the jobs' routes (web/teach_routes.cpp).
+void install_teach_routes(httplib::Server& server, const ServeOptions& options, Jobs& jobs);
+
+// A session id as skl makes them, and nothing that could walk out of .skl/sessions/.
+bool session_id_ok(const std::string& id);
+// The directory of a turn's pictures and playback, where the teaching commands put them.
+std::string turn_dir(const std::string& workdir, const std::string& id, int turn, size_t candidates, size_t candidate);
+// A session as the page reads it (GET /api/session), one of its turns, an earlier task's result.
+format::Json session_json(const std::string& workdir, const engine::Session& s);
+format::Json turn_json(const std::string& workdir, const engine::Session& s, const engine::Turn& t);
+format::Json prior_json(const engine::PriorResult& p);
 void send_error(httplib::Response& res, int status, const std::string& message, const std::string& hint);
 void send_json(httplib::Response& res, const format::Json& j);
+// An engine error as its status (invalid 400, not_found 404, conflict 409, failed 422, environment 503).
+void send_failure(httplib::Response& res, const Error& e);
 
 }  // namespace skl::web

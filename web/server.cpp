@@ -14,6 +14,7 @@
 #include <thread>
 
 #include "web/assets.h"
+#include "web/jobs.h"
 #include "web/routes.h"
 
 namespace skl::web {
@@ -89,6 +90,7 @@ std::string new_token() {
 
 struct Workbench::Impl {
   ServeOptions options;
+  Jobs jobs;  // before the server: its handlers use the jobs, so it goes first
   httplib::Server server;
   std::thread thread;
   int port = 0;
@@ -180,7 +182,7 @@ struct Workbench::Impl {
     server.Get(R"(/assets/([A-Za-z0-9_.-]+))", [asset](const httplib::Request& req, httplib::Response& res) {
       if (!asset(req.matches[1], res)) send_error(res, 404, "no asset " + std::string(req.matches[1]), "");
     });
-    install_routes(server, options);
+    install_routes(server, options, jobs);
     server.set_error_handler([](const httplib::Request& req, httplib::Response& res) {
       if (res.status == 404 && res.body.empty()) send_error(res, 404, "nothing at " + req.path, "the API is listed in docs/WORKBENCH.md");
     });
@@ -236,6 +238,7 @@ std::string Workbench::url() const { return "http://127.0.0.1:" + std::to_string
 
 void Workbench::stop() {
   if (!m_impl) return;
+  m_impl->jobs.shutdown();  // a running job is cancelled; event streams end
   m_impl->server.stop();
   if (m_impl->thread.joinable()) m_impl->thread.join();
 }

@@ -15,6 +15,7 @@
 #include <memory>
 #include <string>
 
+#include "engine/llm.h"
 #include "engine/repo.h"
 #include "repo_format/result.h"
 
@@ -26,6 +27,9 @@ struct ServeOptions {
   int port = 0;                 // 0: any free port
   std::string token;            // empty: a new random one
   std::function<void(const std::string&)> log;  // one line per request that failed; may be empty
+  // The LLM settings, read when a teaching job starts (so a changed setting is used from the
+  // next job on). Unset: the teaching actions that ask the LLM fail with an environment error.
+  std::function<Result<engine::LlmConfig>()> llm_config;
 };
 
 class Workbench {

@@ -8,13 +8,14 @@ source "$(dirname "$0")/lib.sh"
 CHROMIUM=${CHROMIUM:-/usr/bin/chromium}
 [ -x "$CHROMIUM" ] || fail "no $CHROMIUM: scripts/install-deps.sh installs Debian's chromium"
 
-expect_ok skl demo "$SANDBOX/demo"
-cd "$SANDBOX/demo"
-"$SKL" serve --no-open --port 0 >serve.out 2>serve.err &
+# skl demo --serve: the demo, then its repository in the workbench (as a new user starts).
+"$SKL" demo --serve --no-open "$SANDBOX/demo" >"$SANDBOX/serve.out" 2>"$SANDBOX/serve.err" &
 PID=$!
 on_exit "kill $PID 2>/dev/null"
-for _ in $(seq 100); do grep -q token= serve.out 2>/dev/null && break; sleep 0.05; done
-URL=$(grep -o 'http://127.0.0.1:[0-9]*/?token=[0-9a-f]*' serve.out) || fail "no URL printed: $(cat serve.out serve.err)"
+for _ in $(seq 3000); do grep -q token= "$SANDBOX/serve.out" 2>/dev/null && break; kill -0 $PID 2>/dev/null || break; sleep 0.1; done
+URL=$(grep -o 'http://127.0.0.1:[0-9]*/?token=[0-9a-f]*' "$SANDBOX/serve.out") || fail "no URL printed: $(cat "$SANDBOX/serve.out" "$SANDBOX/serve.err")"
+contains "$(cat "$SANDBOX/serve.out")" "accept place_next_to" "the demo ran before serving"
+cd "$SANDBOX/demo"
 BASE=${URL%%/?token=*}
 TOKEN=${URL##*token=}
 equals "${#TOKEN}" "64" "the token's length"
@@ -79,4 +80,4 @@ contains "$(browse library)" 'data-skill="wave"'
 # Ctrl-C stops it, exit 0.
 kill -INT $PID
 wait $PID || fail "skl serve exited $?"
-contains "$(cat serve.err)" "stopped"
+contains "$(cat "$SANDBOX/serve.err")" "stopped"

@@ -4,11 +4,14 @@
 
 #include <httplib.h>
 
+#include <thread>
+
 #include <gtest/gtest.h>
 
 #include "engine/oplog.h"
 #include "engine/skills.h"
 #include "tests/engine/fixture.h"
+#include "web/jobs.h"
 
 namespace skl::web {
 namespace {
@@ -179,6 +182,125 @@ TEST_F(WorkbenchTest, BadRequestsGetClearErrors) {
   Json skill = get_json("/api/skill?name=stack_blocks");
   EXPECT_NE(skill["source"].get<std::string>().find("def stack_blocks"), std::string::npos);
   EXPECT_EQ(skill["log"].size(), 1u);
+}
+
+TEST_F(WorkbenchTest, TeachingRequestsAreCheckedBeforeAnythingRuns) {
+  httplib::Headers mine = auth();
+  mine.emplace("Origin", origin());
+  Json before = get_json("/api/state");
+  auto expect = [&](const char* path, const std::string& body, int status, const std::string& says) {
+    auto r = post(path, body, mine);
+    ASSERT_TRUE(r) << path;
+    EXPECT_EQ(r->status, status) << path << " " << body << ": " << r->body;
+    EXPECT_NE(r->body.find(says), std::string::npos) << path << " " << body << ": " << r->body;
+  };
+  expect("/api/teach/start", "not json", 400, "the request");
+  expect("/api/teach/start", "[1]", 400, "a JSON object");
+  expect("/api/teach/start", "{}", 400, "needs \\\"skill\\\"");
+  expect("/api/teach/start", R"({"skill":"nope","task":"t","scene":"1 red block"})", 404, "nope");
+  expect("/api/teach/start", R"({"skill":"stack_blocks","task":"  ","scene":"1 red block"})", 400, "\\\"task\\\" is empty");
+  expect("/api/teach/start", R"({"skill":"stack_blocks","task":"t","scene":"4 blu blocks"})", 404, "scene spec");
+  expect("/api/teach/start", R"({"skill":"stack_blocks","task":"t","scene":"1 red block","seed":"x"})", 400, "whole number");
+  expect("/api/teach/start", R"({"skill":"stack_blocks","task":"t","scene":"1 red block","seed":-1})", 400, "must be from 0");
+  expect("/api/teach/start", R"({"skill":"stack_blocks","task":"t","scene":"1 red block","candidates":9})", 400, "must be from 1 to 8");
+  expect("/api/teach/start", R"({"skill":"stack_blocks","task":"\u0000","scene":"1 red block"})", 400, "\\\"task\\\" holds the control character 0x00");
+  expect("/api/teach/turn", R"({"session":"../../x","action":"rerun"})", 400, "no session '../../x'");
+  expect("/api/teach/turn", R"({"session":"s-000000000000","action":"rerun"})", 404, "s-000000000000");
+  expect("/api/teach/turn", R"({"action":"rerun"})", 400, "needs \\\"session\\\"");
+  expect("/api/teach/accept", R"({"session":"s-000000000000"})", 404, "s-000000000000");
+  expect("/api/teach/accept", R"({"session":7})", 400, "is a string");
+  expect("/api/teach/abandon", R"({"session":"s-000000000000"})", 404, "s-000000000000");
+  expect("/api/propose", R"({"name":"no such name!","header":"def f():\n    pass\n"})", 400, "no such name!");
+  expect("/api/jobs/cancel", R"({"job":"j99"})", 404, "no job 'j99'");
+  EXPECT_EQ(get_json("/api/job?job=j99", 404)["error"], "no job 'j99'");
+  EXPECT_EQ(get_json("/api/jobs/events?job=j99", 404)["error"], "no job 'j99'");
+  EXPECT_TRUE(get_json("/api/jobs")["running"].is_null());
+  EXPECT_TRUE(get_json("/api/jobs")["jobs"].empty());  // nothing was started
+  EXPECT_EQ(get_json("/api/state")["state"], before["state"]);
+  // A change from another site is refused before the body is read.
+  auto foreign = post("/api/teach/start", R"({"skill":"stack_blocks","task":"t","scene":"1 red block"})",
+                      {{"X-Skl-Token", m_wb->token()}, {"Origin", "http://evil.example"}});
+  ASSERT_TRUE(foreign);
+  EXPECT_EQ(foreign->status, 403);
+  // A new skill from the page, as skl propose makes it.
+  expect("/api/propose", R"({"name":"open_drawer","header":"def open_drawer(handle):\n    \"\"\"Open the drawer.\"\"\"\n"})", 200,
+         "propose open_drawer");
+  EXPECT_EQ(skill_names(), (std::vector<std::string>{"open_drawer", "stack_blocks"}));
+}
+
+TEST_F(WorkbenchTest, AJobStreamsItsEventsInOrderAndEndsWithItsOutcome) {
+  httplib::Headers mine = auth();
+  mine.emplace("Origin", origin());
+  Json before = get_json("/api/state");
+  // This server has no LLM settings: the job starts, then fails at its first step.
+  auto r = post("/api/teach/start", R"({"skill":"stack_blocks","task":"stack them","scene":"2 red blocks"})", mine);
+  ASSERT_TRUE(r);
+  ASSERT_EQ(r->status, 200) << r->body;
+  std::string job = Json::parse(r->body)["job"];
+  auto stream = m_client->Get(("/api/jobs/events?job=" + job).c_str(), auth());  // read to its end
+  ASSERT_TRUE(stream);
+  EXPECT_EQ(stream->status, 200);
+  EXPECT_EQ(stream->get_header_value("Content-Type"), "text/event-stream");
+  const std::string& body = stream->body;
+  size_t failure = body.find("event: failure\ndata: ");
+  ASSERT_NE(failure, std::string::npos) << body;
+  EXPECT_NE(body.find("this workbench has no LLM settings", failure), std::string::npos) << body;
+  EXPECT_EQ(body.find("event: result"), std::string::npos) << body;
+  Json all = get_json("/api/job?job=" + job);
+  EXPECT_TRUE(all["ended"]);
+  ASSERT_FALSE(all["events"].empty());
+  for (size_t i = 0; i < all["events"].size(); ++i) EXPECT_EQ(all["events"][i]["seq"], i + 1);
+  EXPECT_EQ(all["events"].back()["type"], "failure");
+  EXPECT_EQ(all["events"].back()["data"]["kind"], "environment");
+  // A reconnecting browser sends the last id it saw: nothing more, and the stream ends.
+  std::string last = std::to_string(all["events"].size());
+  httplib::Headers again = auth();
+  again.emplace("Last-Event-ID", last);
+  auto rest = m_client->Get(("/api/jobs/events?job=" + job).c_str(), again);
+  ASSERT_TRUE(rest);
+  EXPECT_EQ(rest->body.find("event:"), std::string::npos) << rest->body;
+  EXPECT_EQ(get_json("/api/jobs")["jobs"][0]["state"], "failed");
+  EXPECT_EQ(get_json("/api/state")["state"], before["state"]);  // nothing was recorded
+}
+
+TEST(WorkbenchJobs, OneAtATimeCancelledOnRequest) {
+  Jobs jobs;
+  std::atomic<bool> began{false};
+  auto id = jobs.start("test", "waiting for a cancel", [&](Job& job) -> Result<Json> {
+    job.emit("progress", {{"line", "began"}});
+    began = true;
+    while (!job.cancel_flag().load()) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    return Error::failed("interrupted");
+  });
+  ASSERT_TRUE(id);
+  auto second = jobs.start("test", "another", [](Job&) -> Result<Json> { return Json::object(); });
+  ASSERT_FALSE(second);
+  EXPECT_EQ(second.error().kind, ErrorKind::conflict);
+  EXPECT_NE(second.error().message.find("busy: waiting for a cancel (job " + *id + ")"), std::string::npos) << second.error().message;
+  auto first = jobs.events(*id, 0, std::chrono::seconds(60));
+  ASSERT_TRUE(first.known);
+  ASSERT_EQ(first.events.size(), 1u);
+  EXPECT_EQ(first.events[0].data["line"], "began");
+  EXPECT_FALSE(first.ended);
+  EXPECT_EQ(jobs.status()["running"]["id"], *id);
+  ASSERT_TRUE(jobs.cancel(*id));
+  Jobs::Slice end;
+  while (!(end = jobs.events(*id, 1, std::chrono::seconds(60))).ended) {
+  }
+  ASSERT_EQ(end.events.size(), 1u);
+  EXPECT_EQ(end.events[0].type, "failure");
+  EXPECT_EQ(end.events[0].data["error"], "interrupted");
+  EXPECT_EQ(jobs.status()["jobs"][0]["state"], "cancelled");
+  EXPECT_TRUE(jobs.status()["running"].is_null());
+  // Free again: the next job runs and its result is the last event.
+  auto third = jobs.start("test", "quick", [](Job&) -> Result<Json> { return Json{{"answer", 42}}; });
+  ASSERT_TRUE(third);
+  Jobs::Slice done;
+  while (!(done = jobs.events(*third, 0, std::chrono::seconds(60))).ended) {
+  }
+  ASSERT_EQ(done.events.size(), 1u);
+  EXPECT_EQ(done.events[0].type, "result");
+  EXPECT_EQ(done.events[0].data["answer"], 42);
 }
 
 TEST(Workbench, ATakenPortIsAClearError) {

@@ -62,7 +62,13 @@ function diffView(patch) {
   }
   return pre;
 }
-function show(...nodes) { main.replaceChildren(...nodes); }
+// A job's outcome that outlives the redraw it causes (an accept closes the session whose page
+// showed the button): shown at the top of the page at `hash` until the user goes elsewhere.
+let notice = null;
+function show(...nodes) {
+  if (notice && notice.hash !== location.hash) notice = null;
+  main.replaceChildren(...(notice ? [notice.node] : []), ...nodes);
+}
 function problem(e) { show(el('p', { class: 'error', id: 'problem' }, String(e.message || e))); }
 function markNav(name) {
   for (const n of ['library', 'sessions', 'history'])
@@ -148,13 +154,51 @@ async function skillView(name, version) {
 
 async function sessionsView() {
   markNav('sessions');
-  const r = await api('/api/sessions');
-  show(el('h1', {}, 'Teaching sessions'),
+  const [r, lib] = await Promise.all([api('/api/sessions'), api('/api/library')]);
+  show(el('h1', {}, 'Teaching sessions'), newSessionForm(lib),
+    el('h2', {}, 'Sessions'),
     el('table', { id: 'sessions' },
       el('tr', {}, ['session', 'skill', 'task', 'status', 'turns'].map(h => el('th', {}, h))),
       r.sessions.map(s => el('tr', {},
         el('td', {}, el('a', { href: '#/session/' + s.id }, s.id), s.current ? el('span', { class: 'badge' }, 'current') : null),
         el('td', {}, s.skill), el('td', {}, s.instruction), el('td', {}, s.status), el('td', {}, String(s.turns))))));
+}
+
+// Start a session: a skill of the library or a new one (its header written here), the task in
+// words, and the scene as a spec, a saved scene's name, or words for the task-setup prompt.
+function newSessionForm(lib) {
+  const skill = el('select', { id: 'new-skill' },
+    lib.skills.map(s => el('option', { value: s.name }, s.name)), el('option', { value: '' }, 'a new skill…'));
+  const name = el('input', { type: 'text', id: 'new-skill-name', placeholder: 'the new skill’s name, e.g. stack_on' });
+  const header = el('textarea', { id: 'new-skill-header', rows: 3, class: 'code',
+    placeholder: 'def stack_on(obj, base):\n    """Put obj on top of base."""' });
+  const fresh = el('div', { id: 'new-skill-fields', hidden: lib.skills.length > 0 }, name, header);
+  skill.addEventListener('change', () => { fresh.hidden = skill.value !== ''; });
+  if (!lib.skills.length) skill.value = '';
+  const task = el('input', { type: 'text', id: 'new-task', placeholder: 'the task, in words: put the red block right of the blue block' });
+  const scene = el('input', { type: 'text', id: 'new-scene', placeholder: 'the scene: “2 red blocks, 1 blue block”, a saved scene’s name, or words' });
+  const seed = el('input', { type: 'number', id: 'new-seed', min: 0, value: 0, style: 'width:6em' });
+  const n = el('input', { type: 'number', id: 'new-candidates', min: 1, max: 8, value: 1, style: 'width:4em' });
+  const said = el('p', { id: 'new-result' });
+  const start = el('button', { class: 'action', id: 'new-start' }, 'Start teaching');
+  start.addEventListener('click', async () => {
+    said.textContent = ''; said.className = '';
+    try {
+      let skillName = skill.value;
+      if (!skillName) {
+        skillName = name.value.trim();
+        if (!skillName) throw new Error('name the new skill');
+        await post('/api/propose', { name: skillName, header: header.value, message: 'propose ' + skillName + ' from the workbench' });
+      }
+      const r = await runJob('/api/teach/start', { skill: skillName, task: task.value, scene: scene.value, seed: Number(seed.value) || 0,
+        candidates: Number(n.value) || 1 }, liveTurn());
+      await showRecorded('#/session/' + r.session.id);
+    } catch (e) { said.textContent = e.message; said.className = 'error'; }
+  });
+  return el('section', { id: 'new-session' }, el('h2', {}, 'Teach'),
+    el('div', { class: 'form' }, el('label', {}, 'Skill'), skill, el('span', {}), fresh,
+      el('label', {}, 'Task'), task, el('label', {}, 'Scene'), scene,
+      el('label', {}, 'Seed'), el('div', { class: 'controls' }, seed, el('label', {}, 'candidates ', n), start)), said);
 }
 
 // A rollout played back in 3D: the shapes and per-frame poses of the turn's playback.json.
@@ -256,26 +300,30 @@ function webglWorks() {
   catch (e) { return false; }
 }
 
-async function viewer(sessionId, turn, candidate) {
-  const box = el('div', { class: 'viewer', id: 'viewer' });
-  const gif = '/api/turn-file?id=' + sessionId + '&turn=' + turn + '&candidate=' + candidate + '&file=';
+// A turn's rollout: the 3D playback, else the GIF. `of`: how many candidates the turn has (needed
+// for a turn still running, whose files are there before its record); `main`: the page's main
+// viewer (its parts have ids).
+async function viewer(sessionId, turn, candidate, of, main) {
+  const box = el('div', { class: 'viewer', id: main ? 'viewer' : null, 'data-candidate': candidate });
+  const gif = '/api/turn-file?id=' + sessionId + '&turn=' + turn + '&candidate=' + candidate + '&of=' + (of || 1) + '&file=';
   const wrap = el('div', {}, box);
+  const fallback = () => el('img', { src: gif + 'rollout.gif', alt: 'the rollout', id: main ? 'rollout-gif' : null, class: 'gif' });
   let data = null;
   try { data = await api(gif + 'playback.json'); } catch (e) { data = null; }
   if (!data || !data.frames.length || !webglWorks()) {
-    box.replaceWith(el('img', { src: gif + 'rollout.gif', alt: 'the rollout', id: 'rollout-gif' }));
+    box.replaceWith(fallback());
     return wrap;
   }
   // Laid out first so the renderer knows its size.
   setTimeout(() => {
     let pb;
     try { pb = new Playback(box, data); } catch (e) {
-      box.replaceWith(el('img', { src: gif + 'rollout.gif', alt: 'the rollout', id: 'rollout-gif' }));
+      box.replaceWith(fallback());
       return;
     }
-    const scrub = el('input', { type: 'range', min: 0, max: data.frames.length - 1, value: 0, id: 'scrub' });
-    const label = el('span', { id: 'time' }, '0.0 s');
-    const button = el('button', { class: 'action', id: 'play' }, 'Play');
+    const scrub = el('input', { type: 'range', min: 0, max: data.frames.length - 1, value: 0, id: main ? 'scrub' : null });
+    const label = el('span', { id: main ? 'time' : null }, '0.0 s');
+    const button = el('button', { class: 'action', id: main ? 'play' : null }, 'Play');
     pb.onframe = (n, f) => {
       scrub.value = n;
       label.textContent = f.t.toFixed(1) + ' / ' + data.duration.toFixed(1) + ' s' + (f.held ? ' · holding ' + f.held : '');
@@ -293,34 +341,189 @@ async function viewer(sessionId, turn, candidate) {
   return wrap;
 }
 
-async function sessionView(id, turnNumber) {
+// ---- jobs: long work streamed from the server -------------------------------------------------
+
+let busy = null;  // the job running from this page: the page is not redrawn under it
+
+// Starts a job (a POST answered with {"job"}) and follows its events until its result, which the
+// promise gives (or its failure, which it throws). `on` handles progress, turn and prior events.
+async function runJob(path, body, on) {
+  const panel = jobPanel();
+  const lines = panel.querySelector('#job-lines');
+  lines.replaceChildren();
+  const j = await post(path, body);
+  busy = j.job;
+  panel.hidden = false;
+  panel.querySelector('#cancel').onclick = async () => {
+    try { await post('/api/jobs/cancel', { job: j.job }); } catch (e) { lines.append(el('div', { class: 'error' }, e.message)); }
+  };
+  return new Promise((resolve, reject) => {
+    const es = new EventSource('/api/jobs/events?job=' + encodeURIComponent(j.job));
+    const data = ev => JSON.parse(ev.data);
+    const end = () => { es.close(); busy = null; panel.hidden = true; };
+    es.addEventListener('progress', ev => { lines.append(el('div', { class: 'progress-line' }, data(ev).line)); });
+    es.addEventListener('turn', ev => { if (on && on.turn) on.turn(data(ev)); });
+    es.addEventListener('prior', ev => { if (on && on.prior) on.prior(data(ev)); });
+    es.addEventListener('result', ev => { end(); resolve(data(ev)); });
+    es.addEventListener('failure', ev => {
+      end();
+      const d = data(ev);
+      reject(new Error(d.error + (d.hint ? ' (' + d.hint + ')' : '')));
+    });
+  });
+}
+
+function jobPanel() {
+  let p = document.getElementById('job');
+  if (!p) {
+    p = el('section', { id: 'job', hidden: true },
+      el('div', { class: 'controls' }, el('strong', {}, 'Working…'), el('button', { class: 'action', id: 'cancel' }, 'Cancel')),
+      el('div', { id: 'job-lines' }));
+    document.body.insertBefore(p, document.getElementById('status'));
+  }
+  return p;
+}
+
+function priorRow(p) {
+  return el('tr', { 'data-task': p.task }, el('td', {}, resultCell(p)), el('td', {}, p.instruction || p.task),
+    el('td', { class: 'muted' }, p.reason));
+}
+
+async function sessionView(id, turnNumber, preview) {
   markNav('sessions');
   const s = await api('/api/session?id=' + encodeURIComponent(id));
-  const turn = s.turns.find(t => t.number === Number(turnNumber)) || s.turns[s.turns.length - 1];
+  if (preview) s.turns.push(preview);  // a turn whose earlier tasks are still running
+  const last = s.turns[s.turns.length - 1];
+  const turn = preview || s.turns.find(t => t.number === Number(turnNumber)) || last;
+  const open = s.status === 'open';
   const timeline = el('div', { class: 'turns', id: 'timeline' }, s.turns.map(t =>
     el('button', { class: t === turn ? 'on' : '', 'data-turn': t.number, title: t.text || '',
-      onclick: () => { location.hash = '#/session/' + s.id + '/' + t.number; } },
+      onclick: () => { if (!busy) location.hash = '#/session/' + s.id + '/' + t.number; } },
       t.number + ' ' + t.event)));
   const parts = [el('h1', {}, s.skill + ': ', el('span', { class: 'muted' }, s.instruction)),
-    el('p', {}, 'session ' + s.id + ' · ' + s.status + ' · on ' + s.branch), timeline];
+    el('p', {}, 'session ' + s.id + ' · ', el('span', { id: 'session-status' }, s.status), ' · on ' + s.branch), timeline];
+  const said = el('p', { id: 'action-result' });
   if (turn) {
     const c = turn.candidates[turn.chosen];
     const r = c.rollout;
+    const priorTable = el('table', { id: 'prior-table' }, turn.prior.map(priorRow));
     parts.push(el('div', { class: 'cols' },
-      el('div', {}, await viewer(s.id, turn.number, turn.chosen)),
-      el('div', { id: 'account' },
+      el('div', {}, await viewer(s.id, turn.number, turn.chosen, turn.candidates.length, true)),
+      el('div', { id: 'account', 'data-turn': turn.number },
         el('h2', {}, 'Turn ' + turn.number + ': ' + turn.event + (turn.text ? ' — “' + turn.text + '”' : '')),
+        c.bug_fix ? el('p', { class: 'muted' }, c.bug_fix) : null,
         r.ok ? el('p', { class: 'pass' }, 'ran to the end') : el('p', { class: 'error' }, r.error),
-        el('h2', {}, 'What happened'), el('ul', {}, r.account.map(a => el('li', {}, a))),
+        el('h2', {}, 'What happened'), el('ul', {}, r.account.length ? r.account.map(a => el('li', {}, a)) : el('li', { class: 'muted' }, 'nothing moved')),
         r.messages.length ? el('div', {}, el('h2', {}, 'Messages'), el('ul', {}, r.messages.map(m => el('li', {}, m)))) : null,
         r.warnings.length ? el('div', {}, el('h2', {}, 'Warnings'), el('ul', {}, r.warnings.map(m => el('li', {}, m)))) : null,
-        turn.prior.length ? el('div', { id: 'prior' }, el('h2', {}, 'Earlier tasks'),
-          el('table', {}, turn.prior.map(p => el('tr', {}, el('td', {}, resultCell(p)), el('td', {}, p.instruction), el('td', { class: 'muted' }, p.reason))))) : null)));
+        el('div', { id: 'prior' }, el('h2', {}, 'Earlier tasks', preview ? el('span', { class: 'muted', id: 'prior-running' }, ' — running…') : null),
+          priorTable, !preview && !turn.prior.length ? el('p', { class: 'muted' }, 'none yet') : null))));
+    if (turn.candidates.length > 1) {
+      const cands = [];
+      for (let k = 0; k < turn.candidates.length; k++) {
+        const ck = turn.candidates[k];
+        cands.push(el('div', { class: 'candidate', 'data-candidate': k + 1 },
+          el('h2', {}, 'Candidate ' + (k + 1) + (k === turn.chosen ? ' (chosen)' : '')),
+          await viewer(s.id, turn.number, k, turn.candidates.length, false),
+          ck.rollout.ok ? el('p', { class: 'pass' }, 'ran to the end') : el('p', { class: 'error' }, ck.rollout.error),
+          el('ul', {}, ck.rollout.account.map(a => el('li', {}, a))),
+          open && turn === last && k !== turn.chosen && !preview
+            ? el('button', { class: 'action', id: 'pick-' + (k + 1), onclick: () => turnAction(s, { action: 'pick', candidate: k + 1 }, said) }, 'Pick candidate ' + (k + 1))
+            : null));
+      }
+      parts.push(el('h2', {}, 'Candidates'), el('div', { class: 'candidates', id: 'candidates' }, cands));
+    }
     parts.push(el('h2', {}, turn.continues ? 'Change from turn ' + turn.continues : 'Skill source'),
       turn.continues ? el('div', { id: 'turn-diff' }, diffView(turn.diff)) : code(c.skill_source),
       el('h2', {}, 'Task code'), code(c.task_code));
+    if (open && !preview) parts.splice(3, 0, actions(s, turn, last, said));
+    else if (!open) parts.splice(3, 0, el('p', { class: 'muted' }, 'This session is ' + s.status + '; start a new one from the Teaching page.'));
   }
   show(...parts);
+}
+
+// The teaching actions of an open session, over the turn shown.
+function actions(s, turn, last, said) {
+  const words = el('textarea', { id: 'say', rows: 2, placeholder: 'What should change? (a correction, or a hint such as “use place_at”)' });
+  const n = el('input', { type: 'number', id: 'retry-n', min: 1, max: 8, value: 1, style: 'width:4em' });
+  const force = el('input', { type: 'checkbox', id: 'force' });
+  const need = () => { if (!words.value.trim()) throw new Error('say what should change first'); return words.value; };
+  const act = f => async () => { try { await f(); } catch (e) { said.textContent = e.message; said.className = 'error'; } };
+  const editor = el('div', { id: 'editor', hidden: true });
+  const cur = turn.candidates[turn.chosen];
+  const skillText = el('textarea', { id: 'edit-skill', rows: 14, class: 'code' });
+  const taskText = el('textarea', { id: 'edit-task', rows: 6, class: 'code' });
+  skillText.value = cur.skill_source; taskText.value = cur.task_code;
+  editor.append(el('h2', {}, 'Skill source'), skillText, el('h2', {}, 'Task code'), taskText,
+    el('div', { class: 'controls' }, el('button', { class: 'action', id: 'do-edit',
+      onclick: act(() => turnAction(s, { action: 'edit', skill_source: skillText.value, task_code: taskText.value, text: words.value }, said)) },
+    'Roll out the edited code as a new turn')));
+  const row = [
+    el('button', { class: 'action', id: 'do-correct', onclick: act(() => turnAction(s, { action: 'correct', text: need() }, said)) }, 'Correct'),
+    el('button', { class: 'action', id: 'do-hint', onclick: act(() => turnAction(s, { action: 'hint', text: need() }, said)) }, 'Hint'),
+    el('span', {}, ' '),
+    el('button', { class: 'action', id: 'do-retry', onclick: act(() => turnAction(s, { action: 'retry', candidates: Number(n.value) || 1 }, said)) }, 'Retry'),
+    el('label', {}, 'with ', n, ' candidate(s)'),
+    el('button', { class: 'action', id: 'do-rerun', onclick: act(() => turnAction(s, { action: 'rerun' }, said)) }, 'Rerun'),
+    el('button', { class: 'action', id: 'do-edit-open', onclick: () => { editor.hidden = !editor.hidden; } }, 'Edit code'),
+  ];
+  if (turn !== last)
+    row.push(el('button', { class: 'action', id: 'do-back', onclick: act(() => turnAction(s, { action: 'back', turn: turn.number }, said)) },
+      'Continue from turn ' + turn.number));
+  row.push(el('span', { class: 'spacer' }),
+    el('button', { class: 'action accept', id: 'do-accept', onclick: act(() => acceptAction(s, force.checked, said)) }, 'Accept'),
+    el('label', { title: 'accept even when earlier tasks fail (recorded in the commit)' }, force, ' even if earlier tasks fail'),
+    el('button', { class: 'action', id: 'do-abandon', onclick: act(async () => {
+      const r = await post('/api/teach/abandon', { session: s.id, text: words.value });
+      said.textContent = 'abandoned: ' + r.subject; said.className = '';
+      await refresh(true);
+    }) }, 'Abandon'));
+  return el('section', { id: 'actions' }, words, el('div', { class: 'controls' }, row), editor, said);
+}
+
+// A turn action as a job: the new turn is drawn as soon as its rollouts are done, its earlier
+// tasks' results as they arrive, and the recorded turn once the job ends.
+async function turnAction(s, body, said) {
+  said.textContent = ''; said.className = '';
+  body.session = s.id;
+  const r = await runJob('/api/teach/turn', body, liveTurn());
+  showRecorded('#/session/' + r.session.id + '/' + r.session.turns[r.session.turns.length - 1].number);
+}
+
+// After a job: the page at `hash`, drawn once with the repository's new state noted (so the
+// next poll does not draw it again under the user's hands).
+async function showRecorded(hash) {
+  if (location.hash !== hash) history.replaceState(null, '', hash);
+  await refresh(true);
+}
+
+function liveTurn() {
+  return {
+    turn: async d => { await sessionView(d.session, null, d.turn); },
+    prior: p => {
+      const t = document.getElementById('prior-table');
+      if (t) t.append(priorRow(p));
+    },
+  };
+}
+
+async function acceptAction(s, force, said) {
+  said.textContent = ''; said.className = '';
+  const gate = el('table', { id: 'gate' });
+  said.replaceChildren(el('span', {}, 'running every earlier task of ' + s.skill + ' and of its callers…'), gate);
+  const r = await runJob('/api/teach/accept', { session: s.id, force }, { prior: p => gate.append(priorRow(p)) });
+  if (r.accepted) {
+    notice = { hash: location.hash, node: el('div', { class: 'notice', id: 'accept-notice' },
+      el('span', { class: 'pass', id: 'accepted' }, 'accepted: ' + r.subject + ' (' + short(r.commit) + ')' +
+        (r.forced ? ', forced past ' + r.failing.length + ' failing task(s)' : '') + (r.merged ? ', merged with the branch’s change' : '')),
+      ' ', el('a', { href: '#/history', id: 'to-history' }, 'see it in History'), gate) };
+    await refresh(true);
+  } else {
+    said.replaceChildren(el('div', { class: 'error', id: 'refused' }, 'accept refused: ' + r.failing.length + ' earlier task' +
+      (r.failing.length === 1 ? ' fails' : 's fail') + ' with this version'),
+      el('table', { id: 'failing' }, r.failing.map(priorRow)),
+      el('p', { class: 'muted' }, 'correct the skill, or tick “even if earlier tasks fail” to accept anyway (recorded)'));
+  }
 }
 
 // ---- History ----------------------------------------------------------------------------------
@@ -365,11 +568,17 @@ async function route() {
 }
 
 // The page follows the repository: when the CLI (or another page) moves it, the view is drawn again.
-async function refresh(force) {
+// One refresh at a time, in the order asked (a poll and a job's end must not draw over each other).
+let refreshing = Promise.resolve();
+function refresh(force) {
+  refreshing = refreshing.then(() => refreshNow(force));
+  return refreshing;
+}
+async function refreshNow(force) {
   try {
     const s = await api('/api/state');
     document.getElementById('where').textContent = s.workdir + ' · ' + (s.branch || 'detached') + ' ' + short(s.head);
-    if (force || (lastState && s.state !== lastState)) await route();
+    if (!busy && (force || (lastState && s.state !== lastState))) await route();
     lastState = s.state;
     document.getElementById('status').textContent = '';
   } catch (e) { document.getElementById('status').textContent = 'the workbench server is not answering: ' + e.message; }
