@@ -2,7 +2,7 @@ file(GLOB SKL_CLI_COMMANDS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmd_*.c
 # skl demo's cassette (scripts/demo/, recorded by scripts/record-demo.sh), compiled in.
 skl_embed_files(SKL_DEMO_CPP demo_files DIR ${PROJECT_SOURCE_DIR}/scripts/demo HEADER cli/demo_files.h
                 NAMESPACE skl::cli TYPE DemoFile FUNCTION demo_files FILES cassette.jsonl)
-add_executable(skl main.cpp common.cpp terminal.cpp graph.cpp transfer.cpp settings.cpp rollout.cpp eval_report.cpp ${SKL_DEMO_CPP} ${SKL_CLI_COMMANDS})
+add_executable(skl main.cpp common.cpp terminal.cpp transfer.cpp settings.cpp rollout.cpp eval_report.cpp ${SKL_DEMO_CPP} ${SKL_CLI_COMMANDS})
 target_compile_definitions(skl PRIVATE SKL_VERSION="${PROJECT_VERSION}")
 target_link_libraries(skl PRIVATE skl_web skl_runtime skl_sim skl_engine skl_repo_format CLI11::CLI11)
 add_dependencies(skl skl-runtime)  # skl runs code through it

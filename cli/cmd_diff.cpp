@@ -22,50 +22,23 @@ std::string label(const engine::SkillVersion& v) {
   return v.name + "@" + (v.version ? std::to_string(v.version) : short_oid(v.commit, 7));
 }
 
-double worst_error_mm(const engine::TaskResult& r) {
-  double worst = 0;
-  for (const auto& t : r.trial_results)
-    for (const auto& o : t.verdict.objects) worst = std::max(worst, o.xy_error_mm);
-  return worst;
-}
-
 // skl diff --behaviour SKILL@A SKILL@B: the tasks in scope (SKILL's and its callers') run with
 // SKILL at A and at B, everything else as on the branch.
 int run_behaviour(engine::Repo& repo, const engine::SkillDiff& d, const DiffOptions& o) {
-  auto run_with = [&](const engine::SkillVersion& v) {
-    engine::TestOptions t;
-    t.skills = {d.to.name};
-    t.skill_sources = {{d.to.name, v.source}};
-    t.jobs = o.jobs;
-    return engine::run_tests(repo, t);
-  };
-  if (!o.json) note("running the tasks with " + label(d.from) + "…");
-  auto a = run_with(d.from);
-  if (!a) return report(a.error());
-  if (!o.json) note("running the tasks with " + label(d.to) + "…");
-  auto b = run_with(d.to);
-  if (!b) return report(b.error());
-  std::map<std::string, const engine::TaskResult*> at_b;
-  for (const auto& r : b->results) at_b[r.task_id] = &r;
-  struct Row {
-    const engine::TaskResult *a, *b;
-  };
-  std::vector<Row> rows;
-  for (const auto& r : a->results) {
-    const engine::TaskResult* rb = at_b.count(r.task_id) ? at_b[r.task_id] : nullptr;
-    if (!rb) continue;
-    bool changed = r.outcome != rb->outcome || std::abs(worst_error_mm(r) - worst_error_mm(*rb)) >= 1.0;
-    if (o.only_changed && !changed) continue;
-    rows.push_back({&r, rb});
-  }
+  if (!o.json) note("running the tasks with " + label(d.from) + ", then with " + label(d.to) + "…");
+  engine::TestOptions t;
+  t.jobs = o.jobs;
+  auto all = engine::behaviour_diff(repo, d.to.name, d.from.source, d.to.source, t);
+  if (!all) return report(all.error());
+  std::vector<engine::BehaviourRow> rows;
+  for (const auto& r : *all)
+    if (!o.only_changed || r.changed) rows.push_back(r);
   if (o.json) {
     format::Json tasks = format::Json::array();
     for (const auto& row : rows)
-      tasks.push_back({{"task", row.a->task_id}, {"skill", row.a->skill}, {"instruction", row.a->instruction},
-                       {"a", {{"result", std::string(engine::to_string(row.a->outcome))}, {"reason", row.a->reason},
-                              {"max_error_mm", worst_error_mm(*row.a)}}},
-                       {"b", {{"result", std::string(engine::to_string(row.b->outcome))}, {"reason", row.b->reason},
-                              {"max_error_mm", worst_error_mm(*row.b)}}}});
+      tasks.push_back({{"task", row.task}, {"skill", row.skill}, {"instruction", row.instruction},
+                       {"a", {{"result", std::string(engine::to_string(row.a))}, {"reason", row.reason_a}, {"max_error_mm", row.error_a_mm}}},
+                       {"b", {{"result", std::string(engine::to_string(row.b))}, {"reason", row.reason_b}, {"max_error_mm", row.error_b_mm}}}});
     out_json({{"from", {{"name", d.from.name}, {"commit", d.from.commit}, {"version", d.from.version}}},
               {"to", {{"name", d.to.name}, {"commit", d.to.commit}, {"version", d.to.version}}},
               {"tasks", tasks}});
@@ -78,9 +51,9 @@ int run_behaviour(engine::Repo& repo, const engine::SkillDiff& d, const DiffOpti
                 "instruction");
   if (!rows.empty()) text += buf;
   for (const auto& row : rows) {
-    std::snprintf(buf, sizeof buf, "%-20s %-16s %-7s %-7s %10.1f %10.1f  %s\n", row.a->task_id.c_str(), row.a->skill.c_str(),
-                  std::string(engine::to_string(row.a->outcome)).c_str(), std::string(engine::to_string(row.b->outcome)).c_str(),
-                  worst_error_mm(*row.a), worst_error_mm(*row.b), row.a->instruction.substr(0, row.a->instruction.find('\n')).c_str());
+    std::snprintf(buf, sizeof buf, "%-20s %-16s %-7s %-7s %10.1f %10.1f  %s\n", row.task.c_str(), row.skill.c_str(),
+                  std::string(engine::to_string(row.a)).c_str(), std::string(engine::to_string(row.b)).c_str(), row.error_a_mm,
+                  row.error_b_mm, row.instruction.substr(0, row.instruction.find('\n')).c_str());
     text += buf;
   }
   note("A = " + la + ", B = " + lb + "; errors are the largest object x-y error against the recorded final scene");

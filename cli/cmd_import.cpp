@@ -35,13 +35,6 @@ struct TaskVerdict {
 
 std::string first_line(const std::string& s) { return s.substr(0, s.find('\n')); }
 
-double worst_error_mm(const engine::TaskResult& r) {
-  double w = 0;
-  for (const auto& t : r.trial_results)
-    for (const auto& o : t.verdict.objects) w = std::max(w, o.xy_error_mm);
-  return w;
-}
-
 std::string error_where(const engine::TaskResult& r) {
   for (const auto& t : r.trial_results)
     if (t.error && t.error->is_object()) {
@@ -80,7 +73,7 @@ Result<std::vector<TaskVerdict>> test_import(const engine::CapImportReport& rep)
     TaskVerdict v{&t, "", "", "", "", 0, "SKIP", 0};
     if (!physical.results.empty()) {
       v.physical = engine::to_string(physical.results[0].outcome);
-      v.physical_worst_mm = worst_error_mm(physical.results[0]);
+      v.physical_worst_mm = engine::worst_error_mm(physical.results[0]);
     }
     const engine::TaskResult* rec = then.results.empty() ? nullptr : &then.results[0];
     const engine::TaskResult* cur = by_id.count(t.id) ? by_id[t.id] : nullptr;
@@ -96,7 +89,7 @@ Result<std::vector<TaskVerdict>> test_import(const engine::CapImportReport& rep)
                 : cur && cur->outcome == engine::Outcome::flaky ? "flaky since it was recorded"
                                                                  : "changed since it was recorded";
       v.detail = cur ? first_line(cur->reason) : "";
-      if (cur) v.worst_mm = worst_error_mm(*cur);
+      if (cur) v.worst_mm = engine::worst_error_mm(*cur);
     } else if (rec && rec->outcome == engine::Outcome::error) {
       v.cause = "exception in the code it was recorded with";
       v.detail = error_where(*rec) + ": " + first_line(rec->reason);
@@ -105,7 +98,7 @@ Result<std::vector<TaskVerdict>> test_import(const engine::CapImportReport& rep)
       v.detail = first_line(rec->reason);
     } else {
       v.cause = "physics or placement";
-      if (rec) v.worst_mm = worst_error_mm(*rec), v.detail = first_line(rec->reason);
+      if (rec) v.worst_mm = engine::worst_error_mm(*rec), v.detail = first_line(rec->reason);
     }
     out.push_back(std::move(v));
   }

@@ -3,7 +3,7 @@
 
 #include "cli/commands.h"
 #include "cli/common.h"
-#include "cli/graph.h"
+#include "engine/graph.h"
 #include "engine/history.h"
 #include "repo_format/records.h"
 #include "repo_format/json_io.h"
@@ -47,7 +47,7 @@ int run_log(const LogOptions& o) {
   bool c = globals().color_out;
   size_t abbrev = abbrev_length(res->commit_count);
   std::string branch = res->branch_ref.substr(11);
-  GraphDrawer graph;
+  engine::GraphDrawer graph;
   std::vector<std::string> before, after;
   std::string text;
   text.reserve(rows.size() * 64);

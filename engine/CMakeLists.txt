@@ -6,7 +6,7 @@ skl_embed_files(SKL_SUITE_CPP suites DIR ${PROJECT_SOURCE_DIR}/suites HEADER eng
 add_library(skl_engine STATIC
   git.cpp lock.cpp repo.cpp oplog.cpp workdir.cpp index.cpp skills.cpp merge.cpp status.cpp history.cpp fsck.cpp
   remote.cpp retrieval.cpp llm.cpp tasks.cpp testing.cpp oracle.cpp teach.cpp tree_check.cpp
-  files.cpp import/cap_options.cpp eval/suite.cpp eval/eval.cpp ${SKL_SUITE_CPP})
+  files.cpp graph.cpp import/cap_options.cpp eval/suite.cpp eval/eval.cpp ${SKL_SUITE_CPP})
 target_include_directories(skl_engine PUBLIC ${PROJECT_SOURCE_DIR})
 # The LLM client: libcurl for HTTP.
 pkg_check_modules(CURL REQUIRED IMPORTED_TARGET libcurl)

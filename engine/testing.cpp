@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -693,6 +694,34 @@ Result<std::optional<Json>> recorded_results(Repo& repo, const std::string& rev)
   git_note_free(note);
   SKL_TRY(Json j, format::parse_json(text, "the test note of " + hex.substr(0, 10)));
   return std::optional<Json>{std::move(j)};
+}
+
+double worst_error_mm(const TaskResult& r) {
+  double worst = 0;
+  for (const auto& t : r.trial_results)
+    for (const auto& o : t.verdict.objects) worst = std::max(worst, o.xy_error_mm);
+  return worst;
+}
+
+Result<std::vector<BehaviourRow>> behaviour_diff(Repo& repo, const std::string& skill, const std::string& source_a,
+                                                 const std::string& source_b, TestOptions base) {
+  base.skills = {skill};
+  base.skill_sources = {{skill, source_a}};
+  SKL_TRY(TestRun a, run_tests(repo, base));
+  base.skill_sources = {{skill, source_b}};
+  SKL_TRY(TestRun b, run_tests(repo, base));
+  std::map<std::string, const TaskResult*> at_b;
+  for (const auto& r : b.results) at_b[r.task_id] = &r;
+  std::vector<BehaviourRow> rows;
+  for (const auto& r : a.results) {
+    auto it = at_b.find(r.task_id);
+    if (it == at_b.end()) continue;
+    const TaskResult& rb = *it->second;
+    BehaviourRow row{r.task_id, r.skill, r.instruction, r.outcome, rb.outcome, r.reason, rb.reason, worst_error_mm(r), worst_error_mm(rb), false};
+    row.changed = row.a != row.b || std::abs(row.error_a_mm - row.error_b_mm) >= 1.0;
+    rows.push_back(std::move(row));
+  }
+  return rows;
 }
 
 }  // namespace skl::engine

@@ -121,6 +121,22 @@ struct BisectResult {
 Result<BisectResult> bisect(Repo& repo, const std::string& task, const std::string& good, const std::string& bad,
                             const std::function<void(const BisectProbe&)>& on_probe = {});
 
+// skl diff --behaviour: the tasks in scope (SKILL's and its callers') run with SKILL's source
+// `a` and then `b`, everything else as `base` says (its skills and skill_sources are set here;
+// its jobs, cancel and progress are used). One row per task, in the run's order; `changed` when
+// the outcome differs or the largest object error moved by 1 mm or more.
+struct BehaviourRow {
+  std::string task, skill, instruction;
+  Outcome a = Outcome::fail, b = Outcome::fail;
+  std::string reason_a, reason_b;
+  double error_a_mm = 0, error_b_mm = 0;  // worst_error_mm of each
+  bool changed = false;
+};
+Result<std::vector<BehaviourRow>> behaviour_diff(Repo& repo, const std::string& skill, const std::string& source_a,
+                                                 const std::string& source_b, TestOptions base = {});
+// The largest x-y error of any object against the recorded final scene, over a result's trials.
+double worst_error_mm(const TaskResult& r);
+
 // The skills that call `names`, transitively, plus `names` themselves, from the calls each skill
 // source makes (a skill → the skills it calls).
 std::vector<std::string> with_callers(const std::map<std::string, std::vector<std::string>>& calls,

@@ -14,6 +14,6 @@ endforeach()
 skl_embed_files(SKL_WEB_VENDOR_CPP web_vendor DIR ${SKL_JS_DIR} HEADER web/assets.h NAMESPACE skl::web TYPE WebAsset
                 FUNCTION vendor_assets FILES three/three.min.js three/examples/js/controls/OrbitControls.js
                 highlight.js/highlight.min.js)
-add_library(skl_web STATIC server.cpp routes.cpp teach_routes.cpp jobs.cpp ${SKL_WEB_ASSETS_CPP} ${SKL_WEB_VENDOR_CPP})
+add_library(skl_web STATIC server.cpp routes.cpp teach_routes.cpp test_routes.cpp jobs.cpp ${SKL_WEB_ASSETS_CPP} ${SKL_WEB_VENDOR_CPP})
 target_include_directories(skl_web PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(skl_web PUBLIC skl_engine skl_repo_format PRIVATE skl_sim PkgConfig::HTTPLIB)

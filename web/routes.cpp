@@ -10,6 +10,7 @@
 #include <map>
 
 #include "engine/files.h"
+#include "engine/graph.h"
 #include "engine/history.h"
 #include "engine/oplog.h"
 #include "engine/retrieval.h"
@@ -173,8 +174,18 @@ Result<Json> history(engine::Repo& repo, const httplib::Request& req) {
   engine::LogRequest lq;
   lq.limit = static_cast<size_t>(limit);
   SKL_TRY(engine::LogResult log, engine::log(repo, lq));
+  // The commit graph in lanes, as skl log --graph draws it: each row's prefix, and the lines that
+  // join lanes before it and open lanes after it.
   Json rows = Json::array();
-  for (const auto& r : log.rows) rows.push_back(row_json(r));
+  engine::GraphDrawer graph;
+  std::vector<std::string> before, after;
+  for (const auto& r : log.rows) {
+    Json j = row_json(r);
+    j["graph"] = graph.next({r.oid, r.parents}, before, after);
+    j["graph_before"] = before;
+    j["graph_after"] = after;
+    rows.push_back(j);
+  }
   SKL_TRY(auto ops, engine::op_log(repo, 30));
   Json oj = Json::array();
   for (const auto& o : ops) oj.push_back({{"id", o.id}, {"kind", o.kind}, {"description", o.description}, {"command", o.command},
@@ -288,6 +299,7 @@ void install_routes(httplib::Server& server, const ServeOptions& options, Jobs& 
   server.Get("/api/session", wrap(session));
   server.Post("/api/undo", wrap(undo_op));
   install_teach_routes(server, options, jobs);
+  install_test_routes(server, options, jobs);
 
   // A turn's files: ?id=SESSION&turn=N[&candidate=C]&file=playback.json|start.png|end.png|rollout.gif
   server.Get("/api/turn-file", [options](const httplib::Request& req, httplib::Response& res) {

@@ -16,6 +16,9 @@ void install_routes(httplib::Server& server, const ServeOptions& options, Jobs& 
 // The teaching actions and the jobs' routes (web/teach_routes.cpp).
 void install_teach_routes(httplib::Server& server, const ServeOptions& options, Jobs& jobs);
 
+// skl test, skl diff --behaviour, branches (web/test_routes.cpp).
+void install_test_routes(httplib::Server& server, const ServeOptions& options, Jobs& jobs);
+
 // A session id as skl makes them, and nothing that could walk out of .skl/sessions/.
 bool session_id_ok(const std::string& id);
 // The directory of a turn's pictures and playback, where the teaching commands put them.

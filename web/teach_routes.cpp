@@ -6,13 +6,13 @@
 // the page sends runs outside the sandbox: code goes to the runtime as every rollout's does.
 #include <httplib.h>
 
-#include <cstdio>
 #include <optional>
 
 #include "engine/files.h"
 #include "engine/skills.h"
 #include "engine/teach.h"
 #include "runtime/runtime.h"
+#include "web/body.h"
 #include "web/jobs.h"
 #include "web/routes.h"
 
@@ -21,60 +21,6 @@ namespace skl::web {
 namespace {
 
 using format::Json;
-
-constexpr size_t k_max_text = 16 * 1024;      // a task, a correction, a hint, a note
-constexpr size_t k_max_code = 1024 * 1024;    // a skill's source or task code edited in the page
-
-// The request's JSON object and typed reads of its fields, each a clear 400 when wrong.
-class Body {
- public:
-  static Result<Body> parse(const httplib::Request& req) {
-    SKL_TRY(Json j, format::parse_json(req.body, "the request"));
-    if (!j.is_object()) return Error::invalid("the request is a JSON object");
-    return Body(std::move(j));
-  }
-  Result<std::string> text(const char* key, bool required, size_t max = k_max_text) const {
-    if (!m_j.contains(key) || m_j[key].is_null()) {
-      if (required) return Error::invalid(std::string("the request needs \"") + key + "\"");
-      return std::string();
-    }
-    if (!m_j[key].is_string()) return Error::invalid(std::string("\"") + key + "\" is a string");
-    std::string v = m_j[key].get<std::string>();
-    if (v.size() > max) return Error::invalid(std::string("\"") + key + "\" is longer than " + std::to_string(max) + " bytes");
-    if (std::string p = format::utf8_problem(v, std::string("\"") + key + "\""); !p.empty()) return Error::invalid(p);
-    for (size_t i = 0; i < v.size(); ++i) {  // what a terminal or a prompt must not be handed
-      unsigned char c = static_cast<unsigned char>(v[i]);
-      if ((c < 0x20 && c != '\n' && c != '\t' && c != '\r') || c == 0x7f) {
-        char b[8];
-        std::snprintf(b, sizeof b, "0x%02x", c);
-        return Error::invalid(std::string("\"") + key + "\" holds the control character " + b + " at byte " + std::to_string(i));
-      }
-    }
-    if (required && v.find_first_not_of(" \t\r\n") == std::string::npos)
-      return Error::invalid(std::string("\"") + key + "\" is empty");
-    return v;
-  }
-  Result<std::int64_t> integer(const char* key, std::int64_t lo, std::int64_t hi, std::int64_t fallback) const {
-    if (!m_j.contains(key) || m_j[key].is_null()) return fallback;
-    if (!m_j[key].is_number_integer() && !m_j[key].is_number_unsigned())
-      return Error::invalid(std::string("\"") + key + "\" is a whole number");
-    if (m_j[key].is_number_unsigned() && m_j[key].get<std::uint64_t>() > static_cast<std::uint64_t>(hi))
-      return Error::invalid(std::string("\"") + key + "\" must be from " + std::to_string(lo) + " to " + std::to_string(hi));
-    std::int64_t v = m_j[key].get<std::int64_t>();
-    if (v < lo || v > hi)
-      return Error::invalid(std::string("\"") + key + "\" must be from " + std::to_string(lo) + " to " + std::to_string(hi));
-    return v;
-  }
-  Result<bool> flag(const char* key) const {
-    if (!m_j.contains(key) || m_j[key].is_null()) return false;
-    if (!m_j[key].is_boolean()) return Error::invalid(std::string("\"") + key + "\" is true or false");
-    return m_j[key].get<bool>();
-  }
-
- private:
-  explicit Body(Json j) : m_j(std::move(j)) {}
-  Json m_j;
-};
 
 // What a teaching call needs, made in the job: the LLM client (when the call asks the LLM), the
 // runtime, and the hooks that turn the engine's reports into the job's events.
@@ -145,7 +91,7 @@ void install_teach_routes(httplib::Server& server, const ServeOptions& options, 
   using Handler = std::function<Result<Json>(engine::Repo&, const Body&)>;
   auto post = [&server, options](const char* path, Handler h) {
     server.Post(path, [options, h](const httplib::Request& req, httplib::Response& res) {
-      auto body = Body::parse(req);
+      auto body = Body::parse(req.body);
       if (!body) return send_failure(res, body.error());
       auto repo = engine::Repo::open(options.repo_dir, options.op);
       if (!repo) return send_failure(res, repo.error());

@@ -3,7 +3,9 @@
 # chromedriver (tests/web/teach_in_browser.py), against the loopback LLM server with scripted
 # answers: start a session from the form, correct it, cancel a slow hint, step back on the
 # timeline, accept and find the commit in History; then a second task whose first attempt breaks
-# the first (the refused accept names it), two candidates side by side, pick one, accept. With
+# the first (the refused accept names it), two candidates side by side, pick one, accept; a third
+# accepted past what it breaks; the Tests page runs every task with jittered trials and shows the
+# failures' pictures and diagnostics; the skill's behavioural diff; History's graph and branches. With
 # SKL_WORKBENCH_SHOTS=DIR the teaching screenshots of docs/WORKBENCH.md are written there.
 source "$(dirname "$0")/lib.sh"
 [ -x /usr/bin/chromedriver ] || fail "no /usr/bin/chromedriver: scripts/install-deps.sh installs Debian's chromium-driver"
@@ -27,11 +29,13 @@ by = {{o.color: o for o in objs}}
     return "Here is the code.\n\n```python\n" + code + "```\n"
 T1 = 'place_next_to(by["red"], by["blue"])'
 T2 = 'place_next_to(by["green"], by["red"])'
+T3 = 'place_next_to(by["blue"], by["green"])'
 steps = [
   {"match": "Task: put the red block right of the blue block", "content": answer(0.05, "first", T1)},
   {"match": "The user's correction: leave only a 1 cm gap", "content": answer(0.01, "fixed", T1), "repeat": 2},
   {"match": "slow please", "fault": "delay", "seconds": 30, "content": "late"},
   {"match": "Task: put the green block right of the red block", "content": answer(0.03, "breaks-task-1", T2)},
+  {"match": "Task: put the blue block right of the green block", "content": answer(0.03, "breaks-again", T3)},
   {"match": "Write the complete function", "contents": [answer(0.01, "cand-1", T2), answer(0.011, "cand-2", T2)]},
 ]
 json.dump({"steps": steps}, open(sys.argv[1], "w"))

@@ -263,6 +263,39 @@ TEST_F(WorkbenchTest, AJobStreamsItsEventsInOrderAndEndsWithItsOutcome) {
   EXPECT_EQ(get_json("/api/state")["state"], before["state"]);  // nothing was recorded
 }
 
+TEST_F(WorkbenchTest, TestRunsBehaviourAndBranchesCheckTheirInput) {
+  httplib::Headers mine = auth();
+  mine.emplace("Origin", origin());
+  Json before = get_json("/api/state");
+  auto expect = [&](const char* path, const std::string& body, int status, const std::string& says) {
+    auto r = post(path, body, mine);
+    ASSERT_TRUE(r) << path;
+    EXPECT_EQ(r->status, status) << path << " " << body << ": " << r->body;
+    EXPECT_NE(r->body.find(says), std::string::npos) << path << " " << body << ": " << r->body;
+  };
+  expect("/api/test", R"({"trials":0})", 400, "must be from 1 to 100");
+  expect("/api/test", R"({"jitter_mm":-1})", 400, "must be from 0");
+  expect("/api/test", R"({"jitter_deg":"a lot"})", 400, "is a number");
+  expect("/api/test", R"({"skill":"nope"})", 404, "nope");
+  expect("/api/test", R"({"jitter_mm":2,"record":true})", 400, "not jittered");
+  expect("/api/behaviour", R"({"name":"nope"})", 404, "nope");
+  expect("/api/behaviour", R"({"name":"stack_blocks"})", 400, "no version before");  // proposed only
+  expect("/api/switch", R"({"branch":"../x"})", 400, "../x");
+  expect("/api/switch", R"({"branch":"nowhere"})", 404, "nowhere");
+  EXPECT_EQ(get_json("/api/test-picture?task=../../etc&file=actual.png", 400)["error"], "no task '../../etc'");
+  EXPECT_EQ(get_json("/api/test-picture?task=tk-1&file=../../x.png", 400)["error"], "file is expected.png or actual.png");
+  EXPECT_NE(get_json("/api/test-picture?task=tk-1&file=actual.png", 404)["error"].get<std::string>().find("did not fail"), std::string::npos);
+  Json br = get_json("/api/branches");
+  ASSERT_EQ(br["branches"].size(), 1u);
+  EXPECT_EQ(br["branches"][0]["name"], "main");
+  EXPECT_TRUE(br["branches"][0]["current"]);
+  Json h = get_json("/api/history");
+  ASSERT_FALSE(h["commits"].empty());
+  EXPECT_EQ(h["commits"][0]["graph"].get<std::string>().rfind("* ", 0), 0u) << h["commits"][0]["graph"];
+  EXPECT_TRUE(get_json("/api/jobs")["jobs"].empty());  // nothing was started
+  EXPECT_EQ(get_json("/api/state")["state"], before["state"]);
+}
+
 TEST(WorkbenchJobs, OneAtATimeCancelledOnRequest) {
   Jobs jobs;
   std::atomic<bool> began{false};

@@ -71,7 +71,7 @@ function show(...nodes) {
 }
 function problem(e) { show(el('p', { class: 'error', id: 'problem' }, String(e.message || e))); }
 function markNav(name) {
-  for (const n of ['library', 'sessions', 'history'])
+  for (const n of ['library', 'sessions', 'tests', 'history'])
     document.getElementById('nav-' + n).classList.toggle('on', n === name);
 }
 
@@ -123,7 +123,10 @@ async function skillView(name, version) {
     return sel;
   };
   const from = pick('diff-from'), to = pick('diff-to');
-  if (s.log.length > 1) from.selectedIndex = 1;
+  // By default the version before the newest: the log also lists turns and accepts that left the
+  // source as it was, so its second row need not be another version.
+  from.prepend(el('option', { value: '' }, 'the version before'));
+  from.selectedIndex = 0;
   const diffOut = el('div', { id: 'skill-diff' });
   const runDiff = async () => {
     try {
@@ -135,6 +138,21 @@ async function skillView(name, version) {
     } catch (e) { diffOut.replaceChildren(el('p', { class: 'error' }, e.message)); }
   };
   from.addEventListener('change', runDiff); to.addEventListener('change', runDiff);
+  // The behavioural diff: every task in scope run with each version (a job).
+  const behaviourOut = el('div', { id: 'behaviour' });
+  const behaviour = el('button', { class: 'action', id: 'do-behaviour' }, 'Compare behaviour');
+  behaviour.addEventListener('click', async () => {
+    behaviourOut.replaceChildren(el('p', { class: 'muted' }, 'running the tasks with each version…'));
+    try {
+      const r = await runJob('/api/behaviour', { name, from: from.value, to: to.value });
+      behaviourOut.replaceChildren(r.tasks.length ? el('table', { id: 'behaviour-table' },
+        el('tr', {}, ['task', 'v' + r.from.version, 'v' + r.to.version, 'error mm', 'instruction'].map(h => el('th', {}, h))),
+        r.tasks.map(t => el('tr', { class: t.changed ? 'changed' : '', 'data-task': t.task },
+          el('td', {}, t.task), el('td', { title: t.a.reason }, resultCell(t.a)), el('td', { title: t.b.reason }, resultCell(t.b)),
+          el('td', {}, t.a.max_error_mm.toFixed(1) + ' → ' + t.b.max_error_mm.toFixed(1)), el('td', {}, t.instruction))))
+        : el('p', { class: 'muted' }, 'no tasks in scope'));
+    } catch (e) { behaviourOut.replaceChildren(el('p', { class: 'error' }, e.message)); }
+  });
   const tasks = s.tasks.map(t => el('tr', {},
     el('td', {}, el('img', { src: '/api/task-picture?id=' + encodeURIComponent(t.id), width: 160, height: 120, alt: 'scene of ' + t.id })),
     el('td', {}, t.instruction, t.known_bad ? el('div', { class: 'fail' }, 'KNOWN-BAD: ' + t.known_bad) : null,
@@ -145,7 +163,8 @@ async function skillView(name, version) {
     el('p', {}, 'calls: ' + (s.calls.join(', ') || 'none') + ' · called by: ' + (s.callers.join(', ') || 'none')),
     el('h2', {}, 'Source at ' + short(s.commit)), code(s.source),
     el('h2', {}, 'Versions'), el('table', { id: 'versions' }, versions),
-    el('h2', {}, 'Compare'), el('div', { class: 'controls' }, from, ' → ', to), diffOut,
+    el('h2', {}, 'Compare'), el('div', { class: 'controls' }, from, ' → ', to, behaviour), diffOut,
+    el('h2', {}, 'Behaviour'), behaviourOut,
     el('h2', {}, 'Tasks'), el('table', { id: 'tasks' }, tasks.length ? tasks : el('tr', {}, el('td', { class: 'muted' }, 'No accepted task yet.'))));
   if (s.log.length > 1) runDiff();
 }
@@ -361,9 +380,14 @@ async function runJob(path, body, on) {
     const es = new EventSource('/api/jobs/events?job=' + encodeURIComponent(j.job));
     const data = ev => JSON.parse(ev.data);
     const end = () => { es.close(); busy = null; panel.hidden = true; };
-    es.addEventListener('progress', ev => { lines.append(el('div', { class: 'progress-line' }, data(ev).line)); });
+    es.addEventListener('progress', ev => {
+      const d = data(ev);
+      lines.append(el('div', { class: 'progress-line' }, d.line));
+      if (on && on.progress) on.progress(d);
+    });
     es.addEventListener('turn', ev => { if (on && on.turn) on.turn(data(ev)); });
     es.addEventListener('prior', ev => { if (on && on.prior) on.prior(data(ev)); });
+    es.addEventListener('task', ev => { if (on && on.task) on.task(data(ev)); });
     es.addEventListener('result', ev => { end(); resolve(data(ev)); });
     es.addEventListener('failure', ev => {
       end();
@@ -526,11 +550,76 @@ async function acceptAction(s, force, said) {
   }
 }
 
+// ---- Tests ------------------------------------------------------------------------------------
+
+async function testsView() {
+  markNav('tests');
+  const lib = await api('/api/library');
+  const scope = el('select', { id: 'test-scope' }, el('option', { value: '' }, 'every task'),
+    lib.skills.map(s => el('option', { value: s.name }, s.name + ' and its callers')));
+  const trials = el('input', { type: 'number', id: 'test-trials', min: 1, max: 100, value: 1, style: 'width:5em' });
+  const jmm = el('input', { type: 'number', id: 'test-jitter-mm', min: 0, max: 100, step: 'any', value: 0, style: 'width:5em' });
+  const jdeg = el('input', { type: 'number', id: 'test-jitter-deg', min: 0, max: 180, step: 'any', value: 0, style: 'width:5em' });
+  const noCache = el('input', { type: 'checkbox', id: 'test-no-cache' });
+  const record = el('input', { type: 'checkbox', id: 'test-record' });
+  const bar = el('progress', { id: 'test-progress', max: 1, value: 0 });
+  const rows = el('table', { id: 'test-results' });
+  const said = el('p', { id: 'test-summary' });
+  const head = () => el('tr', {}, ['result', 'task', 'skill', 'trials', 'why', 'pictures'].map(h => el('th', {}, h)));
+  const row = t => {
+    const bad = t.result !== 'PASS' && t.result !== 'SKIP';
+    const diag = [];
+    for (const tr of t.trial_results || []) {
+      if (tr.result === 'PASS') continue;
+      const o = tr.oracle || {};
+      for (const c of o.checks || []) if (!c.ok) diag.push('check ' + c.expr + ': ' + c.text);
+      for (const ob of o.objects || []) if (!ob.ok) diag.push(ob.text);
+      for (const c of o.collateral || []) diag.push(c);
+      if (tr.error) diag.push((tr.error.type || tr.error.kind) + ': ' + tr.error.message + (tr.error.file ? ' (' + tr.error.file + ' line ' + tr.error.line + ')' : ''));
+      if (t.trials > 1) diag.push('trial seed ' + tr.seed + ': ' + tr.result);
+    }
+    return el('tr', { 'data-task': t.task, class: bad ? 'failing' : '' },
+      el('td', {}, resultCell(t), t.cached ? el('span', { class: 'muted' }, ' cached') : null,
+        t.known_bad ? el('div', { class: 'muted' }, 'known-bad: ' + t.known_bad) : null),
+      el('td', {}, t.instruction, el('div', { class: 'muted' }, t.task)), el('td', {}, t.skill),
+      el('td', {}, t.passed + '/' + t.trials),
+      el('td', {}, t.reason ? el('div', {}, t.reason) : null, diag.length ? el('ul', { class: 'diag' }, [...new Set(diag)].map(d => el('li', {}, d))) : null),
+      el('td', {}, bad && t.pictures ? el('div', { class: 'pics' },
+        el('figure', {}, el('img', { src: '/api/test-picture?task=' + t.task + '&file=expected.png', width: 200, alt: 'expected' }), el('figcaption', {}, 'expected')),
+        el('figure', {}, el('img', { src: '/api/test-picture?task=' + t.task + '&file=actual.png', width: 200, alt: 'actual' }), el('figcaption', {}, 'actual'))) : null));
+  };
+  const run = el('button', { class: 'action', id: 'test-run' }, 'Run the tests');
+  run.addEventListener('click', async () => {
+    said.textContent = ''; said.className = '';
+    rows.replaceChildren(head());
+    bar.value = 0;
+    const seen = new Map();
+    try {
+      const r = await runJob('/api/test', { skill: scope.value, trials: Number(trials.value) || 1, jitter_mm: Number(jmm.value) || 0,
+        jitter_deg: Number(jdeg.value) || 0, no_cache: noCache.checked, record: record.checked }, {
+        progress: d => { if (d.total) { bar.max = d.total; bar.value = d.done; } },
+        task: t => { const n = row(t); seen.set(t.task, n); rows.append(n); },
+      });
+      // The final results carry the failing tasks' pictures, drawn after the rollouts.
+      rows.replaceChildren(head(), ...r.results.map(row));
+      const s = r.summary;
+      said.textContent = s.passed + ' passed, ' + s.failed + ' failed, ' + s.flaky + ' flaky, ' + s.errors + ' errors, ' + s.skipped +
+        ' skipped' + (s.known_bad ? ', ' + s.known_bad + ' known-bad' : '') + ' · ' + s.cached + ' cached, ' + s.rollouts + ' rollouts at ' +
+        short(r.commit) + (r.recorded ? ' · recorded as a test note' : '');
+      said.className = s.failed + s.flaky + s.errors ? 'fail' : 'pass';
+    } catch (e) { said.textContent = e.message; said.className = 'error'; }
+  });
+  show(el('h1', {}, 'Tests'),
+    el('div', { class: 'controls' }, el('label', {}, 'scope ', scope), el('label', {}, 'trials ', trials),
+      el('label', {}, 'jitter ', jmm, ' mm ', jdeg, ' °'), el('label', {}, noCache, ' no cache'), el('label', {}, record, ' record the results'), run),
+    bar, said, rows);
+}
+
 // ---- History ----------------------------------------------------------------------------------
 
 async function historyView() {
   markNav('history');
-  const h = await api('/api/history');
+  const [h, br] = await Promise.all([api('/api/history'), api('/api/branches')]);
   const undo = el('button', { class: 'action', id: 'undo', disabled: !h.undo }, h.undo ? 'Undo “' + h.undo.description + '”' : 'Nothing to undo');
   const msg = el('span', { id: 'undo-result' });
   undo.addEventListener('click', async () => {
@@ -542,11 +631,18 @@ async function historyView() {
   });
   show(el('h1', {}, 'History of ' + (h.branch || 'HEAD')),
     el('table', { id: 'commits' },
-      el('tr', {}, ['commit', 'event', 'subject', 'skills', 'trailers', 'when'].map(x => el('th', {}, x))),
-      h.commits.map(c => el('tr', {},
+      el('tr', {}, ['', 'commit', 'event', 'subject', 'skills', 'trailers', 'when'].map(x => el('th', {}, x))),
+      h.commits.map(c => el('tr', { 'data-commit': c.commit },
+        el('td', { class: 'graph' }, el('pre', {}, [...c.graph_before, c.graph.replace(/\s+$/, ''), ...c.graph_after].join('\n'))),
         el('td', {}, short(c.commit), c.parents.length > 1 ? el('span', { class: 'badge' }, 'merge') : null),
         el('td', {}, el('span', { class: 'badge' }, c.event || 'git')), el('td', {}, c.subject),
         el('td', {}, c.skills.join(', ')), el('td', { class: 'muted' }, el('pre', {}, c.trailers)), el('td', { class: 'muted' }, when(c.time))))),
+    el('h2', {}, 'Branches'), el('table', { id: 'branches' }, br.branches.map(b => el('tr', {},
+      el('td', {}, b.name, b.current ? el('span', { class: 'badge' }, 'current') : null), el('td', {}, short(b.commit)), el('td', {}, b.subject),
+      el('td', {}, b.current ? null : el('button', { class: 'action', 'data-branch': b.name, onclick: async ev => {
+        try { await post('/api/switch', { branch: b.name }); await refresh(true); }
+        catch (e) { ev.target.replaceWith(el('span', { class: 'error' }, e.message)); }
+      } }, 'Switch to it'))))),
     el('h2', {}, 'Operations'), el('div', { class: 'controls' }, undo, msg),
     el('table', { id: 'ops' }, h.ops.map(o => el('tr', {}, el('td', {}, o.kind), el('td', {}, o.description), el('td', { class: 'muted' }, when(o.time))))));
 }
@@ -562,6 +658,7 @@ async function route() {
     } else if (parts[0] === 'session' && parts[1]) await sessionView(parts[1], parts[2]);
     else if (parts[0] === 'sessions') await sessionsView();
     else if (parts[0] === 'history') await historyView();
+    else if (parts[0] === 'tests') await testsView();
     else await libraryView();
     document.body.dataset.view = parts[0] || 'library';
   } catch (e) { problem(e); }

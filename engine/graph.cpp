@@ -1,8 +1,8 @@
-#include "cli/graph.h"
+#include "engine/graph.h"
 
 #include <algorithm>
 
-namespace skl::cli {
+namespace skl::engine {
 
 std::string GraphDrawer::next(const GraphNode& node, std::vector<std::string>& before, std::vector<std::string>& after) {
   before.clear();
@@ -52,4 +52,4 @@ std::string GraphDrawer::padding() const {
   return pad;
 }
 
-}  // namespace skl::cli
+}  // namespace skl::engine

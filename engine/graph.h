@@ -1,10 +1,10 @@
-// Text graph of commits for `skl log --graph`, drawn in lanes as `git log --graph` does.
+// Text graph of commits in lanes as `git log --graph` draws them: `skl log --graph` and the workbench's History.
 #pragma once
 
 #include <string>
 #include <vector>
 
-namespace skl::cli {
+namespace skl::engine {
 
 struct GraphNode {
   std::string oid;
@@ -24,4 +24,4 @@ class GraphDrawer {
   std::vector<std::string> m_lanes;  // oid each lane waits for
 };
 
-}  // namespace skl::cli
+}  // namespace skl::engine
