@@ -2,3 +2,4 @@
 add_subdirectory(sim)
 add_subdirectory(runtime)
 add_subdirectory(retrieval)
+add_subdirectory(web)

@@ -2,9 +2,9 @@
 # Installs every Debian package skl needs to build and test that is not installed yet.
 # Idempotent: prints what it installs, or that nothing is missing. Uses sudo when not root.
 #   scripts/install-deps.sh           what skl builds and tests with
-#   scripts/install-deps.sh --bench   and the benchmark peers bench/sim times skl against (MuJoCo
-#                                     2.2.2 with qhull, Bullet 3.24); bench/sim builds them only
-#                                     when they are installed
+#   scripts/install-deps.sh --bench   and the benchmark peers: bench/sim's (MuJoCo 2.2.2 with
+#                                     qhull, Bullet 3.24) and bench/web's (civetweb); the benches
+#                                     build them only when they are installed
 set -euo pipefail
 
 bench=0
@@ -38,7 +38,7 @@ packages=(
   clang-14 libclang-rt-14-dev llvm-14
 )
 
-if [ "$bench" = 1 ]; then packages+=(libmujoco-dev libqhull-dev libbullet-dev); fi
+if [ "$bench" = 1 ]; then packages+=(libmujoco-dev libqhull-dev libbullet-dev libcivetweb-dev); fi
 
 missing=()
 for p in "${packages[@]}"; do

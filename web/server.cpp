@@ -166,7 +166,20 @@ struct Workbench::Impl {
       int yes = 1;
       setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, reinterpret_cast<const char*>(&yes), sizeof yes);
     });
-    server.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) { return guard(req, res); });
+    // Answers go out at once: without it a response written in two parts (headers, body) waits
+    // for the browser's delayed acknowledgement, some 40 ms per request (bench/web).
+    server.set_tcp_nodelay(true);
+    // A thread per open connection: a browser keeps up to six alive per page and an event stream
+    // holds one for as long as its job runs; the library's default of eight made a page's scripts
+    // wait for a free thread.
+    server.new_task_queue = [] { return new httplib::ThreadPool(32); };
+    server.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
+      // Nothing is compressed: Debian's library compresses every text answer with brotli when the
+      // browser accepts it, which took 1.2 s for three.min.js (bench/web) to save nothing on a
+      // loopback connection. The request object is the server's own, not a constant.
+      const_cast<httplib::Request&>(req).headers.erase("Accept-Encoding");
+      return guard(req, res);
+    });
     // Static files: the page and its scripts, compiled in.
     auto asset = [](const std::string& name, httplib::Response& res) {
       auto base = [](std::string_view p) { return p.substr(p.rfind('/') + 1); };

@@ -314,6 +314,18 @@ class Playback {
   pause() { this.playing = false; }
 }
 
+// three.js (600 kB) is loaded when a view first plays a rollout back, not with every page.
+let threeLoading = null;
+function loadThree() {
+  const add = src => new Promise((resolve, reject) => {
+    const s = document.createElement('script');
+    s.src = src; s.onload = resolve; s.onerror = () => reject(new Error('cannot load ' + src));
+    document.head.append(s);
+  });
+  if (!threeLoading) threeLoading = add('/assets/three.min.js').then(() => add('/assets/OrbitControls.js')).catch(() => null);
+  return threeLoading;
+}
+
 function webglWorks() {
   try { const c = document.createElement('canvas'); return !!(window.THREE && (c.getContext('webgl') || c.getContext('experimental-webgl'))); }
   catch (e) { return false; }
@@ -328,7 +340,7 @@ async function viewer(sessionId, turn, candidate, of, main) {
   const wrap = el('div', {}, box);
   const fallback = () => el('img', { src: gif + 'rollout.gif', alt: 'the rollout', id: main ? 'rollout-gif' : null, class: 'gif' });
   let data = null;
-  try { data = await api(gif + 'playback.json'); } catch (e) { data = null; }
+  try { [data] = await Promise.all([api(gif + 'playback.json'), loadThree()]); } catch (e) { data = null; }
   if (!data || !data.frames.length || !webglWorks()) {
     box.replaceWith(fallback());
     return wrap;
@@ -415,6 +427,7 @@ function priorRow(p) {
 
 async function sessionView(id, turnNumber, preview) {
   markNav('sessions');
+  loadThree();  // while the session is fetched
   const s = await api('/api/session?id=' + encodeURIComponent(id));
   if (preview) s.turns.push(preview);  // a turn whose earlier tasks are still running
   const last = s.turns[s.turns.length - 1];
@@ -661,6 +674,7 @@ async function route() {
     else if (parts[0] === 'tests') await testsView();
     else await libraryView();
     document.body.dataset.view = parts[0] || 'library';
+    document.body.dataset.drawnMs = Math.round(performance.now());  // when the view stood, with its data (bench/web)
   } catch (e) { problem(e); }
 }
 
