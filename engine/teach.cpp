@@ -165,7 +165,7 @@ Result<TurnRollout> roll_out(Repo& repo, TeachContext& ctx, const Session& s, co
   if (!have) rq.skills.push_back({s.skill, format::skill_source_path(s.skill), c.skill_source});
   rq.seed = s.seed;
   rq.trajectory = !pic_dir.empty();
-  SKL_TRY(runtime::RolloutResult res, ctx.runtime->run(rq));
+  SKL_TRY(runtime::RolloutResult res, ctx.runtime->run(rq, ctx.cancel));
   return turn_rollout(res, pic_dir);
 }
 
@@ -1041,7 +1041,7 @@ Result<RunResult> run_instruction(Repo& repo, TeachContext& ctx, const std::stri
   rq.seed = seed;
   rq.trajectory = !ctx.pictures_dir.empty();
   if (ctx.progress) ctx.progress("rolling out…");
-  SKL_TRY(runtime::RolloutResult res, ctx.runtime->run(rq));
+  SKL_TRY(runtime::RolloutResult res, ctx.runtime->run(rq, ctx.cancel));
   out.rollout = turn_rollout(res, ctx.pictures_dir.empty() ? "" : ctx.pictures_dir + "/" + format::new_task_id().substr(3, 12));
   return out;
 }

@@ -467,7 +467,7 @@ Result<TestRun> run_tests(Repo& repo, const TestOptions& o) {
       // Runtime's destructor stops the rollouts still running.
       if (o.cancel && o.cancel->load()) return Error::failed("interrupted", "the run was stopped before every task finished");
       while (next < jobs.size() && static_cast<int>(running.size()) < run.jobs) SKL_TRY_STATUS(submit(jobs[next++]));
-      SKL_TRY(auto finished, rt.wait_each());
+      SKL_TRY(auto finished, rt.wait_each(o.cancel));
       Job jb = running.at(finished.first);
       running.erase(finished.first);
       const TaskEntry& te = *scope[jb.task];

@@ -271,7 +271,20 @@ struct Runtime::Impl {
     }
   }
 
-  Result<Json> receive() {
+  // Waits until a message can be read; "interrupted" once `cancel` is set.
+  Status wait_readable(const std::atomic<bool>* cancel) {
+    if (!cancel) return ok();
+    for (;;) {
+      if (cancel->load()) return Error{ErrorKind::failed, "interrupted", ""};
+      struct pollfd p {sock, POLLIN, 0};
+      int n = ::poll(&p, 1, 100);
+      if (n > 0) return ok();
+      if (n < 0 && errno != EINTR) return env_error(std::string("waiting for the Python runtime: ") + std::strerror(errno));
+    }
+  }
+
+  Result<Json> receive(const std::atomic<bool>* cancel = nullptr) {
+    SKL_TRY_STATUS(wait_readable(cancel));
     std::string msg;
     if (!proto::recv_message(sock, msg))
       return env_error("the Python runtime (skl-runtime) stopped unexpectedly" +
@@ -281,14 +294,14 @@ struct Runtime::Impl {
     return j;
   }
 
-  Result<Json> receive_for(std::uint64_t id) {
+  Result<Json> receive_for(std::uint64_t id, const std::atomic<bool>* cancel = nullptr) {
     if (auto it = parked.find(id); it != parked.end()) {
       Json j = std::move(it->second);
       parked.erase(it);
       return j;
     }
     for (;;) {
-      SKL_TRY(Json j, receive());
+      SKL_TRY(Json j, receive(cancel));
       std::uint64_t got = j.value("id", 0ull);
       if (got == id) return j;
       parked[got] = std::move(j);
@@ -678,7 +691,7 @@ Result<std::pair<std::uint64_t, RolloutResult>> Runtime::wait() {
   return std::pair<std::uint64_t, RolloutResult>{done.first, std::move(*done.second)};
 }
 
-Result<std::pair<std::uint64_t, Result<RolloutResult>>> Runtime::wait_each() {
+Result<std::pair<std::uint64_t, Result<RolloutResult>>> Runtime::wait_each(const std::atomic<bool>* cancel) {
   Impl& m = *m_impl;
   if (m.pending.empty()) return Error{ErrorKind::invalid, "no rollout is running", ""};
   Json z;
@@ -692,7 +705,7 @@ Result<std::pair<std::uint64_t, Result<RolloutResult>>> Runtime::wait_each() {
       }
   }
   while (z.is_null()) {
-    SKL_TRY(Json j, m.receive());
+    SKL_TRY(Json j, m.receive(cancel));
     std::uint64_t id = j.value("id", 0ull);
     if (m.pending.count(id)) z = std::move(j);
     else m.parked[id] = std::move(j);
@@ -703,10 +716,10 @@ Result<std::pair<std::uint64_t, Result<RolloutResult>>> Runtime::wait_each() {
       id, interpret(z, node.mapped().scene, node.mapped().sources, node.mapped().limits)};
 }
 
-Result<RolloutResult> Runtime::run(const RolloutRequest& rq) {
+Result<RolloutResult> Runtime::run(const RolloutRequest& rq, const std::atomic<bool>* cancel) {
   SKL_TRY(std::uint64_t id, submit(rq));
   Impl& m = *m_impl;
-  SKL_TRY(Json z, m.receive_for(id));
+  SKL_TRY(Json z, m.receive_for(id, cancel));
   auto node = m.pending.extract(id);
   return interpret(z, node.mapped().scene, node.mapped().sources, node.mapped().limits);
 }

@@ -5,6 +5,7 @@
 // cli/ include it. Design: docs/ARCHITECTURE.md, "Why rollouts fork from a zygote".
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <map>
 #include <memory>
@@ -102,14 +103,16 @@ class Runtime {
 
   // Runs one rollout and waits for it. Errors of the code are in the result (error); an Error is
   // returned only when the runtime itself failed (ErrorKind::environment) or the request is bad.
-  Result<RolloutResult> run(const RolloutRequest& request);
+  // `cancel` (set from any thread or a signal handler): the wait ends within 0.1 s as
+  // ErrorKind::failed "interrupted"; the rollout is stopped when this Runtime goes.
+  Result<RolloutResult> run(const RolloutRequest& request, const std::atomic<bool>* cancel = nullptr);
 
   // Several rollouts at once: submit returns a ticket; wait returns the next finished rollout.
   Result<std::uint64_t> submit(const RolloutRequest& request);
   Result<std::pair<std::uint64_t, RolloutResult>> wait();
   // The same, keeping the ticket when that rollout failed (a scene that cannot be set up): the
   // outer error is the runtime's own failure, the inner one the rollout's.
-  Result<std::pair<std::uint64_t, Result<RolloutResult>>> wait_each();
+  Result<std::pair<std::uint64_t, Result<RolloutResult>>> wait_each(const std::atomic<bool>* cancel = nullptr);
 
   // Parsing helpers (runtime/python/skl_parsing.py), run in skl-runtime with Python's ast.
   // what: "split" (one function + flat task code; args: expected function name), "header",
