@@ -2,10 +2,11 @@
 # A whole teaching session from the workbench's page, in headless Chromium driven through Debian's
 # chromedriver (tests/web/teach_in_browser.py), against the loopback LLM server with scripted
 # answers: start a session from the form, correct it, cancel a slow hint, step back on the
-# timeline, accept and find the commit in History; then a second task whose first attempt breaks
-# the first (the refused accept names it), two candidates side by side, pick one, accept; a third
-# accepted past what it breaks; the Tests page runs every task with jittered trials and shows the
-# failures' pictures and diagnostics; the skill's behavioural diff; History's graph and branches. With
+# timeline, accept and find the commit in History. Then a second task whose first attempt breaks
+# the first (the refused accept names it), its code edited in the page and rerun, two candidates
+# side by side, pick one, accept; a third accepted past what it breaks; the Tests page runs every
+# task with jittered trials and shows the failures' pictures and diagnostics; the skill's
+# behavioural diff; a fourth session abandoned; History's graph and branches. With
 # SKL_WORKBENCH_SHOTS=DIR the teaching screenshots of docs/WORKBENCH.md are written there.
 source "$(dirname "$0")/lib.sh"
 [ -x /usr/bin/chromedriver ] || fail "no /usr/bin/chromedriver: scripts/install-deps.sh installs Debian's chromium-driver"
@@ -36,6 +37,7 @@ steps = [
   {"match": "slow please", "fault": "delay", "seconds": 30, "content": "late"},
   {"match": "Task: put the green block right of the red block", "content": answer(0.03, "breaks-task-1", T2)},
   {"match": "Task: put the blue block right of the green block", "content": answer(0.03, "breaks-again", T3)},
+  {"match": "Task: put the red block right of the green block", "content": answer(0.01, "fourth", 'place_next_to(by["red"], by["green"])')},
   {"match": "Write the complete function", "contents": [answer(0.01, "cand-1", T2), answer(0.011, "cand-2", T2)]},
 ]
 json.dump({"steps": steps}, open(sys.argv[1], "w"))
