@@ -490,6 +490,20 @@ int interactive(engine::Repo& repo, Context& c, TurnFn first) {
     pending.reset();
     if (!r) {
       failed_rc = report(r.error());
+      // An interrupted turn may have left a rollout running in the runtime: a fresh one stops it
+      // (the old one's end) and answers the next turn.
+      if (r.error().message == "interrupted") {
+        c.ctx.runtime = nullptr;
+        c.rt.reset();
+        auto rt = runtime::Runtime::start();
+        if (!rt) {
+          failed_rc = report(rt.error());
+          s.reset();
+          return false;
+        }
+        c.rt.emplace(std::move(*rt));
+        c.ctx.runtime = &*c.rt;
+      }
       return false;
     }
     print_warnings(repo);
@@ -503,7 +517,10 @@ int interactive(engine::Repo& repo, Context& c, TurnFn first) {
       std::signal(SIGINT, on_sigint);
       auto preview = pending->wait_shown();
       std::signal(SIGINT, SIG_DFL);
-      engine::llm_interrupt_flag().store(false);  // consumed, or pressed too late to matter
+      // Consumed by the turn, or pressed once its rollouts were done: then it has already stopped
+      // the earlier tasks running behind the shown turn (ctx.cancel is this flag), and the turn
+      // ends as interrupted, recording nothing.
+      engine::llm_interrupt_flag().store(false);
       if (preview) {
         out(turn_text(repo, *preview, true));
         std::fflush(stdout);

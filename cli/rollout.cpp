@@ -27,8 +27,11 @@ Result<format::Scene> load_scene(const std::string& arg, engine::Repo* repo, std
     SKL_TRY(format::Json j, format::parse_json(text, arg == "-" ? "<stdin>" : arg));
     return format::scene_from_json(j, arg == "-" ? "<stdin>" : arg);
   }
-  if (looks_like_path(arg)) return Error::not_found("no scene file '" + arg + "'", "give a scene file, a saved scene's name, or a spec such as \"3 red blocks\"");
-  return engine::named_scene(repo, arg, seed);
+  // A saved scene may be named like a file ("two.json"); a path-like argument that is neither is
+  // a missing file.
+  auto named = engine::named_scene(repo, arg, seed);
+  if (named || !looks_like_path(arg)) return named;
+  return Error::not_found("no scene file '" + arg + "'", "give a scene file, a saved scene's name, or a spec such as \"3 red blocks\"");
 }
 
 Result<SceneArg> scene_arg(const std::string& arg, engine::Repo* repo, std::uint64_t seed) {
@@ -37,8 +40,7 @@ Result<SceneArg> scene_arg(const std::string& arg, engine::Repo* repo, std::uint
     SKL_TRY(format::Scene scene, load_scene(arg, repo, seed));
     return SceneArg{std::move(scene), false};
   }
-  SKL_TRY(engine::SceneChoice c, engine::scene_or_words(repo, arg, seed));
-  return SceneArg{std::move(c.scene), c.words};
+  return engine::scene_or_words(repo, arg, seed);
 }
 
 Result<std::optional<engine::SceneSetup>> setup_words_scene(SceneArg& scene, engine::TeachContext& ctx, const std::string& words,

@@ -22,10 +22,7 @@ Result<format::Scene> load_scene(const std::string& arg, engine::Repo* repo, std
 // scene's name, a compact spec; a text that looks like a spec but does not read
 // (sim::looks_like_spec: "4 blu blocks") is load_scene's error; anything else is words for the
 // task-setup prompt (`words` true, `scene` empty).
-struct SceneArg {
-  format::Scene scene;
-  bool words = false;
-};
+using SceneArg = engine::SceneChoice;
 Result<SceneArg> scene_arg(const std::string& arg, engine::Repo* repo, std::uint64_t seed);
 
 // "the scene, set up from your words: red_block (block, red) at (0.500, 0.000, 0.019), …", for

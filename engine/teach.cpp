@@ -302,6 +302,8 @@ std::string outcome_text(const Candidate& c) {
 }
 
 // The prior tasks of the skill (and its callers) with this version.
+PriorResult prior_of(const TaskResult& r) { return {r.task_id, r.instruction, r.skill, std::string(to_string(r.outcome)), r.reason}; }
+
 // A run stopped by ctx.cancel is that error (the turn is not recorded); any other failure of the
 // run as a whole is one ERROR row, so the turn still shows.
 Result<std::vector<PriorResult>> prior_results(Repo& repo, const TeachContext& ctx, const Session& s, const std::string& source) {
@@ -314,7 +316,7 @@ Result<std::vector<PriorResult>> prior_results(Repo& repo, const TeachContext& c
   o.skill_sources = {{s.skill, source}};
   o.jobs = 0;
   if (on_prior)
-    o.on_result = [&](const TaskResult& r) { on_prior({r.task_id, r.instruction, r.skill, std::string(to_string(r.outcome)), r.reason}); };
+    o.on_result = [&](const TaskResult& r) { on_prior(prior_of(r)); };
   std::vector<PriorResult> out;
   auto run = run_tests(repo, o);
   if (!run && ctx.cancelled()) return interrupted_error();
@@ -322,7 +324,7 @@ Result<std::vector<PriorResult>> prior_results(Repo& repo, const TeachContext& c
     out.push_back({"", "", s.skill, "ERROR", "the earlier tasks could not be run: " + run.error().message});
     return out;
   }
-  for (const auto& r : run->results) out.push_back({r.task_id, r.instruction, r.skill, std::string(to_string(r.outcome)), r.reason});
+  for (const auto& r : run->results) out.push_back(prior_of(r));
   return out;
 }
 
@@ -867,7 +869,7 @@ Result<AcceptResult> accept(Repo& repo, TeachContext& ctx, bool force) {
   o.skill_sources = {{s.skill, source}};
   o.cancel = ctx.cancel;
   if (ctx.on_prior)
-    o.on_result = [&](const TaskResult& r) { ctx.on_prior({r.task_id, r.instruction, r.skill, std::string(to_string(r.outcome)), r.reason}); };
+    o.on_result = [&](const TaskResult& r) { ctx.on_prior(prior_of(r)); };
   SKL_TRY(TestRun run, run_tests(repo, o));
   for (const auto& t : run.results)  // a task whose recorded data is known to be wrong does not count
     if (t.outcome != Outcome::pass && t.outcome != Outcome::skip && t.known_bad.empty())

@@ -104,7 +104,8 @@ class Runtime {
   // Runs one rollout and waits for it. Errors of the code are in the result (error); an Error is
   // returned only when the runtime itself failed (ErrorKind::environment) or the request is bad.
   // `cancel` (set from any thread or a signal handler): the wait ends within 0.1 s as
-  // ErrorKind::failed "interrupted"; the rollout is stopped when this Runtime goes.
+  // ErrorKind::failed "interrupted". The rollout itself runs on until this Runtime is destroyed,
+  // which stops it: after an interruption, start a new Runtime for the next rollouts.
   Result<RolloutResult> run(const RolloutRequest& request, const std::atomic<bool>* cancel = nullptr);
 
   // Several rollouts at once: submit returns a ticket; wait returns the next finished rollout.

@@ -10,9 +10,15 @@ namespace {
 constexpr size_t k_kept = 16;  // ended jobs whose events a late reader can still fetch
 
 Json error_json(const Error& e) {
-  const char* kinds[] = {"invalid", "not_found", "conflict", "failed", "environment"};
-  int k = static_cast<int>(e.kind);
-  return {{"error", e.message}, {"hint", e.hint}, {"kind", k >= 0 && k < 5 ? kinds[k] : "failed"}};
+  const char* kind = "failed";
+  switch (e.kind) {
+    case ErrorKind::invalid: kind = "invalid"; break;
+    case ErrorKind::not_found: kind = "not_found"; break;
+    case ErrorKind::conflict: kind = "conflict"; break;
+    case ErrorKind::failed: kind = "failed"; break;
+    case ErrorKind::environment: kind = "environment"; break;
+  }
+  return {{"error", e.message}, {"hint", e.hint}, {"kind", kind}};
 }
 }  // namespace
 
@@ -40,7 +46,7 @@ Result<std::string> Jobs::start(const std::string& kind, const std::string& what
     if (m_jobs.front()->m_thread.joinable()) m_jobs.front()->m_thread.join();
     m_jobs.erase(m_jobs.begin());
   }
-  auto job = std::make_unique<Job>();
+  auto job = std::make_shared<Job>();
   job->m_id = "j" + std::to_string(m_next++);
   job->m_kind = kind;
   job->m_what = what;
@@ -54,6 +60,8 @@ Result<std::string> Jobs::start(const std::string& kind, const std::string& what
       r = work(*j);
     } catch (const std::exception& e) {
       r = Error::failed(std::string("the job failed: ") + e.what());
+    } catch (...) {
+      r = Error::failed("the job failed");
     }
     std::lock_guard<std::mutex> l(m_mutex);
     if (r) {
@@ -73,9 +81,9 @@ Result<std::string> Jobs::start(const std::string& kind, const std::string& what
 Jobs::Slice Jobs::events(const std::string& id, std::uint64_t after, std::chrono::milliseconds wait) {
   std::unique_lock<std::mutex> l(m_mutex);
   Slice s;
-  Job* j = nullptr;
+  std::shared_ptr<Job> j;
   for (auto& x : m_jobs)
-    if (x->m_id == id) j = x.get();
+    if (x->m_id == id) j = x;
   if (!j) return s;
   s.known = true;
   m_cv.wait_for(l, wait, [&] { return j->m_events.size() > after || j->m_ended || m_stopping; });
@@ -83,6 +91,24 @@ Jobs::Slice Jobs::events(const std::string& id, std::uint64_t after, std::chrono
   s.ended = j->m_ended;
   return s;
 }
+
+bool Jobs::known(const std::string& id) {
+  std::lock_guard<std::mutex> l(m_mutex);
+  for (const auto& j : m_jobs)
+    if (j->m_id == id) return true;
+  return false;
+}
+
+Status Jobs::idle() {
+  std::lock_guard<std::mutex> l(m_mutex);
+  for (const auto& j : m_jobs)
+    if (!j->m_ended)
+      return Error::conflict("the workbench is busy: " + j->m_what + " (job " + j->m_id + ")",
+                             "wait for it to finish, or cancel it, then try again");
+  return ok();
+}
+
+Json job_reply(const std::string& id) { return {{"job", id}, {"events", "/api/jobs/events?job=" + id}}; }
 
 Status Jobs::cancel(const std::string& id) {
   std::lock_guard<std::mutex> l(m_mutex);

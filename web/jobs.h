@@ -26,7 +26,7 @@ namespace skl::web {
 
 struct JobEvent {
   std::uint64_t seq = 0;  // 1, 2, … within the job
-  std::string type;       // progress | turn | prior | result | failure (the last is result or failure)
+  std::string type;       // progress | turn | prior | task | result | failure (the last is result or failure)
   format::Json data;
 };
 
@@ -76,6 +76,10 @@ class Jobs {
   Status cancel(const std::string& id);
   // {"running": {id, kind, what} or null, "jobs": [{id, kind, what, state}, …]}, newest first.
   format::Json status();
+  bool known(const std::string& id);
+  // A change made at once (undo, switch, abandon, propose) is refused while a job runs: the job's
+  // result must land on the repository it started from. conflict naming the job.
+  Status idle();
   // Cancels the running job and wakes every reader; no job starts after it.
   void shutdown();
   bool stopping() const { return m_stopping; }
@@ -83,9 +87,12 @@ class Jobs {
  private:
   std::mutex m_mutex;
   std::condition_variable m_cv;
-  std::vector<std::unique_ptr<Job>> m_jobs;  // oldest first
+  std::vector<std::shared_ptr<Job>> m_jobs;  // oldest first (a reader waiting on one keeps it)
   std::uint64_t m_next = 1;
   std::atomic<bool> m_stopping{false};
 };
+
+// What a POST that started a job answers: {"job", "events"}.
+format::Json job_reply(const std::string& id);
 
 }  // namespace skl::web

@@ -4,6 +4,8 @@
 // never from a path a record names.
 #include "web/routes.h"
 
+#include "web/jobs.h"
+
 #include <algorithm>
 #include <cctype>
 #include <filesystem>
@@ -31,7 +33,6 @@ namespace {
 using format::Json;
 namespace fs = std::filesystem;
 
-void fail(httplib::Response& res, const Error& e) { send_failure(res, e); }
 
 // A route's body: gets the repository, answers from it; an Error becomes its 4xx or 5xx.
 using Handler = std::function<Result<Json>(engine::Repo&, const httplib::Request&)>;
@@ -207,18 +208,17 @@ Result<Json> sessions(engine::Repo& repo, const httplib::Request&) {
 
 Result<Json> session(engine::Repo& repo, const httplib::Request& req) {
   std::string id = param(req, "id");
-  if (!id.empty() && !session_id_ok(id)) return Error::invalid("no session '" + id + "'");
+  if (!id.empty() && !id_ok(id)) return Error::invalid("no session '" + id + "'");
   SKL_TRY(engine::Session s, engine::load_session(repo, id));
   return session_json(repo.workdir(), s);
 }
 
-Result<Json> undo_op(engine::Repo& repo, const httplib::Request& req) {
-  SKL_TRY(Json body, format::parse_json(req.body, "the request"));
+Result<Json> undo_op(engine::Repo& repo, const Body& body) {
   // The operation the page showed as the one undo reverses: the engine refuses, under the writer
   // lock, when another has become it meanwhile (the CLI changed something).
-  if (!body.is_object() || !body.contains("op") || !body["op"].is_string() || body["op"].get<std::string>().empty())
-    return Error::invalid("the request names the operation to undo, as {\"op\": \"<its id>\"}");
-  SKL_TRY(engine::UndoResult u, engine::undo_reopening(repo, body["op"].get<std::string>()));
+  SKL_TRY(std::string op, body.text("op", false, 64));
+  if (op.empty()) return Error::invalid("the request names the operation to undo, as {\"op\": \"<its id>\"}");
+  SKL_TRY(engine::UndoResult u, engine::undo_reopening(repo, op));
   return Json{{"undone", {{"id", u.undone.id}, {"kind", u.undone.kind}, {"description", u.undone.description}}},
               {"session_reopened", u.session_reopened}};
 }
@@ -238,7 +238,7 @@ int status_of(ErrorKind k) {
 
 void send_failure(httplib::Response& res, const Error& e) { send_error(res, status_of(e.kind), e.message, e.hint); }
 
-bool session_id_ok(const std::string& id) {
+bool id_ok(const std::string& id) {
   if (id.empty() || id.size() > 64) return false;
   return std::all_of(id.begin(), id.end(), [](unsigned char c) { return std::isalnum(c) || c == '-' || c == '_'; });
 }
@@ -279,13 +279,25 @@ Json session_json(const std::string& workdir, const engine::Session& s) {
           {"seed", s.seed}, {"scene", format::to_json(s.scene)}, {"turns", turns}};
 }
 
+void post_json(httplib::Server& server, const ServeOptions& options, const char* path, PostHandler h) {
+  server.Post(path, [options, h](const httplib::Request& req, httplib::Response& res) {
+    auto body = Body::parse(req.body);
+    if (!body) return send_failure(res, body.error());
+    auto repo = engine::Repo::open(options.repo_dir, options.op);
+    if (!repo) return send_failure(res, repo.error());
+    auto out = h(*repo, *body);
+    if (!out) return send_failure(res, out.error());
+    send_json(res, *out);
+  });
+}
+
 void install_routes(httplib::Server& server, const ServeOptions& options, Jobs& jobs) {
   auto wrap = [options](Handler h) {
     return [options, h](const httplib::Request& req, httplib::Response& res) {
       auto repo = engine::Repo::open(options.repo_dir, options.op);
-      if (!repo) return fail(res, repo.error());
+      if (!repo) return send_failure(res, repo.error());
       Result<Json> out = h(*repo, req);
-      if (!out) return fail(res, out.error());
+      if (!out) return send_failure(res, out.error());
       send_json(res, *out);
     };
   };
@@ -297,32 +309,35 @@ void install_routes(httplib::Server& server, const ServeOptions& options, Jobs& 
   server.Get("/api/history", wrap(history));
   server.Get("/api/sessions", wrap(sessions));
   server.Get("/api/session", wrap(session));
-  server.Post("/api/undo", wrap(undo_op));
+  post_json(server, options, "/api/undo", [&jobs](engine::Repo& repo, const Body& b) -> Result<Json> {
+    SKL_TRY_STATUS(jobs.idle());
+    return undo_op(repo, b);
+  });
   install_teach_routes(server, options, jobs);
   install_test_routes(server, options, jobs);
 
   // A turn's files: ?id=SESSION&turn=N[&candidate=C]&file=playback.json|start.png|end.png|rollout.gif
   server.Get("/api/turn-file", [options](const httplib::Request& req, httplib::Response& res) {
     auto repo = engine::Repo::open(options.repo_dir, options.op);
-    if (!repo) return fail(res, repo.error());
+    if (!repo) return send_failure(res, repo.error());
     std::string id = param(req, "id"), file = param(req, "file");
     static const std::vector<std::string> files = {"playback.json", "start.png", "end.png", "rollout.gif"};
-    if (!session_id_ok(id)) return send_error(res, 400, "no session '" + id + "'", "");
+    if (!id_ok(id)) return send_error(res, 400, "no session '" + id + "'", "");
     if (std::find(files.begin(), files.end(), file) == files.end())
       return send_error(res, 400, "file is one of playback.json, start.png, end.png, rollout.gif", "");
     auto turn = int_param(req, "turn", 1, 100000, 0);
     auto cand = int_param(req, "candidate", 0, 64, 0);
-    if (!turn) return fail(res, turn.error());
-    if (!cand) return fail(res, cand.error());
+    if (!turn) return send_failure(res, turn.error());
+    if (!cand) return send_failure(res, cand.error());
     auto s = engine::load_session(*repo, id);
-    if (!s) return fail(res, s.error());
+    if (!s) return send_failure(res, s.error());
     const engine::Turn* t = nullptr;
     for (const auto& x : s->turns)
       if (x.number == *turn) t = &x;
     // The turn after the last may be running (its rollouts done, its earlier tasks not yet): its
     // files are there before its record, and `of` says how many candidates it has.
     auto of = int_param(req, "of", 1, 8, 1);
-    if (!of) return fail(res, of.error());
+    if (!of) return send_failure(res, of.error());
     size_t count = t ? t->candidates.size() : static_cast<size_t>(*of);
     bool running = !t && *turn == static_cast<int>(s->turns.size()) + 1;
     if ((!t && !running) || static_cast<size_t>(*cand) >= count)
@@ -341,11 +356,11 @@ void install_routes(httplib::Server& server, const ServeOptions& options, Jobs& 
   // A task's initial scene, drawn: ?id=TASK
   server.Get("/api/task-picture", [options](const httplib::Request& req, httplib::Response& res) {
     auto repo = engine::Repo::open(options.repo_dir, options.op);
-    if (!repo) return fail(res, repo.error());
+    if (!repo) return send_failure(res, repo.error());
     auto t = engine::find_task(*repo, param(req, "id"));
-    if (!t) return fail(res, t.error());
+    if (!t) return send_failure(res, t.error());
     auto png = sim::encode_png(sim::render(sim::frame_with_arm(t->task.scene, sim::home_joints()), sim::View::perspective, 320, 240));
-    if (!png) return fail(res, png.error());
+    if (!png) return send_failure(res, png.error());
     res.set_content(std::string(png->begin(), png->end()), "image/png");
   });
 }

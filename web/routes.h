@@ -5,6 +5,7 @@
 #include <httplib.h>
 
 #include "engine/teach.h"
+#include "web/body.h"
 #include "repo_format/json_io.h"
 #include "web/server.h"
 
@@ -19,8 +20,14 @@ void install_teach_routes(httplib::Server& server, const ServeOptions& options, 
 // skl test, skl diff --behaviour, branches (web/test_routes.cpp).
 void install_test_routes(httplib::Server& server, const ServeOptions& options, Jobs& jobs);
 
-// A session id as skl makes them, and nothing that could walk out of .skl/sessions/.
-bool session_id_ok(const std::string& id);
+// A POST route: its body read as a JSON object (web/body.h), the repository opened afresh, the
+// handler's result sent as JSON, an Error as its status.
+using PostHandler = std::function<Result<format::Json>(engine::Repo&, const Body&)>;
+void post_json(httplib::Server& server, const ServeOptions& options, const char* path, PostHandler h);
+
+// An id as skl makes them (a session's, a task's), and nothing that could walk out of a directory:
+// letters, digits, '-' and '_', at most 64.
+bool id_ok(const std::string& id);
 // The directory of a turn's pictures and playback, where the teaching commands put them.
 std::string turn_dir(const std::string& workdir, const std::string& id, int turn, size_t candidates, size_t candidate);
 // A session as the page reads it (GET /api/session), one of its turns, an earlier task's result.

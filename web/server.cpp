@@ -22,7 +22,7 @@ namespace skl::web {
 namespace {
 
 constexpr const char* k_cookie = "skl_token";
-constexpr size_t k_max_body = 1u << 20;
+constexpr size_t k_max_body = 3u << 20;  // an edit: two fields of up to 1 MiB each (web/body.h), escaped
 
 bool equal_time(const std::string& a, const std::string& b) {
   if (a.size() != b.size()) return false;
@@ -197,7 +197,10 @@ struct Workbench::Impl {
     });
     install_routes(server, options, jobs);
     server.set_error_handler([](const httplib::Request& req, httplib::Response& res) {
-      if (res.status == 404 && res.body.empty()) send_error(res, 404, "nothing at " + req.path, "the API is listed in docs/WORKBENCH.md");
+      if (!res.body.empty()) return;
+      if (res.status == 404) send_error(res, 404, "nothing at " + req.path, "the API is listed in docs/WORKBENCH.md");
+      else if (res.status == 413) send_error(res, 413, "the request is larger than 3 MB", "");
+      else if (res.status >= 400) send_error(res, res.status, "the request was refused (" + std::to_string(res.status) + ")", "");
     });
     server.set_exception_handler([this](const httplib::Request& req, httplib::Response& res, std::exception_ptr ep) {
       std::string what = "unknown error";

@@ -65,17 +65,24 @@ Status make_current(engine::Repo& repo, const std::string& id) {
   SKL_TRY(auto list, engine::list_sessions(repo));
   for (const auto& x : list)
     if (x.id == id && x.current) return ok();
-  SKL_TRY(engine::Session s, engine::switch_session(repo, id));
+  if (auto s = engine::switch_session(repo, id); !s) return s.error();
   return ok();
 }
 
-// The session named by the request, checked now: it exists and is open.
-Result<std::string> open_session_of(engine::Repo& repo, const Body& b) {
+// The session named by the request, checked now as make_current will check it: it exists, is
+// open, and was started on the branch checked out.
+Result<engine::Session> open_session_of(engine::Repo& repo, const Body& b) {
   SKL_TRY(std::string id, b.text("session", true, 64));
-  if (!session_id_ok(id)) return Error::invalid("no session '" + id + "'");
+  if (!id_ok(id)) return Error::invalid("no session '" + id + "'");
   SKL_TRY(engine::Session s, engine::load_session(repo, id));
   if (s.status != "open") return Error::invalid("session " + id + " is " + s.status, "start a new session");
-  return id;
+  auto branch = repo.current_branch();
+  if (!branch || *branch != s.branch)
+    return Error::invalid("session " + id + " was started on branch '" + s.branch + "', and " +
+                              (branch ? "'" + *branch + "' is checked out" : std::string("HEAD is detached")),
+                          "switch to '" + s.branch + "' first (History)");
+  if (s.turns.empty()) return Error::invalid("session " + id + " has no turn yet");
+  return s;
 }
 
 Json failing_json(const std::vector<engine::PriorResult>& failing) {
@@ -87,34 +94,22 @@ Json failing_json(const std::vector<engine::PriorResult>& failing) {
 }  // namespace
 
 void install_teach_routes(httplib::Server& server, const ServeOptions& options, Jobs& jobs) {
-  // A POST whose body is checked against the repository, then answered at once or by a job.
-  using Handler = std::function<Result<Json>(engine::Repo&, const Body&)>;
-  auto post = [&server, options](const char* path, Handler h) {
-    server.Post(path, [options, h](const httplib::Request& req, httplib::Response& res) {
-      auto body = Body::parse(req.body);
-      if (!body) return send_failure(res, body.error());
-      auto repo = engine::Repo::open(options.repo_dir, options.op);
-      if (!repo) return send_failure(res, repo.error());
-      auto out = h(*repo, *body);
-      if (!out) return send_failure(res, out.error());
-      send_json(res, *out);
-    });
-  };
-  auto job_json = [](const std::string& id) { return Json{{"job", id}, {"events", "/api/jobs/events?job=" + id}}; };
+  auto post = [&server, options](const char* path, PostHandler h) { post_json(server, options, path, std::move(h)); };
   // A job with a repository and a teacher of its own, on the job's thread.
   using TeachWork = std::function<Result<Json>(engine::Repo&, Teacher&, Job&)>;
-  auto teach_job = [&jobs, options, job_json](const std::string& kind, const std::string& what, bool need_llm, int candidates,
+  auto teach_job = [&jobs, options](const std::string& kind, const std::string& what, bool need_llm, int candidates,
                                               TeachWork work) -> Result<Json> {
     SKL_TRY(std::string id, jobs.start(kind, what, [options, need_llm, candidates, work](Job& job) -> Result<Json> {
       SKL_TRY(engine::Repo repo, engine::Repo::open(options.repo_dir, options.op));
       SKL_TRY(std::unique_ptr<Teacher> t, make_teacher(options, repo, job, need_llm, candidates));
       return work(repo, *t, job);
     }));
-    return job_json(id);
+    return job_reply(id);
   };
 
   // A new skill from a header written in the page: {"name", "header", "message"}.
-  post("/api/propose", [](engine::Repo& repo, const Body& b) -> Result<Json> {
+  post("/api/propose", [&jobs](engine::Repo& repo, const Body& b) -> Result<Json> {
+    SKL_TRY_STATUS(jobs.idle());
     SKL_TRY(std::string name, b.text("name", true, 100));
     SKL_TRY_STATUS(format::check_skill_name(name));
     SKL_TRY(std::string header, b.text("header", true, k_max_code));
@@ -150,7 +145,8 @@ void install_teach_routes(httplib::Server& server, const ServeOptions& options, 
 
   // The next turn of a session: {"session", "action": correct|hint|retry|rerun|back|pick|edit, …}.
   post("/api/teach/turn", [teach_job](engine::Repo& repo, const Body& b) -> Result<Json> {
-    SKL_TRY(std::string id, open_session_of(repo, b));
+    SKL_TRY(engine::Session session, open_session_of(repo, b));
+    const std::string id = session.id;
     SKL_TRY(std::string action, b.text("action", true, 16));
     SKL_TRY(std::int64_t candidates, b.integer("candidates", 1, 8, 1));
     std::string text, source, task_code;
@@ -159,8 +155,15 @@ void install_teach_routes(httplib::Server& server, const ServeOptions& options, 
     if (action == "correct" || action == "hint") {
       SKL_TRY(text, b.text("text", true));
     } else if (action == "back" || action == "pick") {
-      SKL_TRY(std::int64_t k, b.integer(action == "back" ? "turn" : "candidate", 1, 100000, 0));
-      if (k == 0) return Error::invalid(std::string("the request needs \"") + (action == "back" ? "turn" : "candidate") + "\"");
+      // back: an earlier turn of the session; pick: a candidate of its current turn.
+      bool back = action == "back";
+      std::int64_t most = back ? static_cast<std::int64_t>(session.turns.size()) : static_cast<std::int64_t>(session.turns.back().candidates.size());
+      SKL_TRY(std::int64_t k, b.integer(back ? "turn" : "candidate", 0, 100000, 0));
+      if (k == 0) return Error::invalid(std::string("the request needs \"") + (back ? "turn" : "candidate") + "\"");
+      if (k > most)
+        return Error::invalid("session " + id + (back ? " has " + std::to_string(most) + " turns; there is no turn "
+                                                      : "'s current turn has " + std::to_string(most) + " candidate(s); there is no candidate ") +
+                              std::to_string(k));
       n = static_cast<int>(k);
     } else if (action == "edit") {
       SKL_TRY(source, b.text("skill_source", true, k_max_code));
@@ -188,7 +191,8 @@ void install_teach_routes(httplib::Server& server, const ServeOptions& options, 
   // Accept: {"session", "force"}; the gate's results stream as "prior" events; a refused accept
   // is a result with "accepted": false and the failing tasks.
   post("/api/teach/accept", [teach_job](engine::Repo& repo, const Body& b) -> Result<Json> {
-    SKL_TRY(std::string id, open_session_of(repo, b));
+    SKL_TRY(engine::Session session, open_session_of(repo, b));
+    const std::string id = session.id;
     SKL_TRY(bool force, b.flag("force"));
     return teach_job("accept", "accepting session " + id, false, 1, [=](engine::Repo& r, Teacher& t, Job&) -> Result<Json> {
       SKL_TRY_STATUS(make_current(r, id));
@@ -201,8 +205,10 @@ void install_teach_routes(httplib::Server& server, const ServeOptions& options, 
   });
 
   // Abandon: {"session", "text"}; quick, answered at once.
-  post("/api/teach/abandon", [](engine::Repo& repo, const Body& b) -> Result<Json> {
-    SKL_TRY(std::string id, open_session_of(repo, b));
+  post("/api/teach/abandon", [&jobs](engine::Repo& repo, const Body& b) -> Result<Json> {
+    SKL_TRY_STATUS(jobs.idle());
+    SKL_TRY(engine::Session session, open_session_of(repo, b));
+    const std::string id = session.id;
     SKL_TRY(std::string why, b.text("text", false));
     SKL_TRY_STATUS(make_current(repo, id));
     SKL_TRY(engine::CommitResult c, engine::abandon(repo, why));
@@ -232,7 +238,7 @@ void install_teach_routes(httplib::Server& server, const ServeOptions& options, 
   // last event ("result" or "failure").
   server.Get("/api/jobs/events", [&jobs](const httplib::Request& req, httplib::Response& res) {
     std::string id = req.get_param_value("job");
-    if (!jobs.events(id, 0, std::chrono::milliseconds(0)).known) return send_error(res, 404, "no job '" + id + "'", "");
+    if (!jobs.known(id)) return send_error(res, 404, "no job '" + id + "'", "");
     std::string from = req.get_header_value("Last-Event-ID");
     if (from.empty()) from = req.get_param_value("after");
     auto after = std::make_shared<std::uint64_t>(0);

@@ -3,6 +3,8 @@
 // results stream to the page, with the failing tasks' pictures; and the branches History lists.
 #include <httplib.h>
 
+#include <algorithm>
+#include <cctype>
 #include <filesystem>
 
 #include "engine/files.h"
@@ -33,25 +35,10 @@ Json result_json(const engine::TaskResult& r) {
   return j;
 }
 
-bool task_id_ok(const std::string& id) {
-  return !id.empty() && id.size() <= 64 &&
-         std::all_of(id.begin(), id.end(), [](unsigned char c) { return std::isalnum(c) || c == '-' || c == '_'; });
-}
-
 }  // namespace
 
 void install_test_routes(httplib::Server& server, const ServeOptions& options, Jobs& jobs) {
-  auto post = [&server, options](const char* path, std::function<Result<Json>(engine::Repo&, const Body&)> h) {
-    server.Post(path, [options, h](const httplib::Request& req, httplib::Response& res) {
-      auto body = Body::parse(req.body);
-      if (!body) return send_failure(res, body.error());
-      auto repo = engine::Repo::open(options.repo_dir, options.op);
-      if (!repo) return send_failure(res, repo.error());
-      auto out = h(*repo, *body);
-      if (!out) return send_failure(res, out.error());
-      send_json(res, *out);
-    });
-  };
+  auto post = [&server, options](const char* path, PostHandler h) { post_json(server, options, path, std::move(h)); };
 
   // skl test: {"skill" (empty: every task), "trials", "jitter_mm", "jitter_deg", "no_cache", "record"}.
   post("/api/test", [&jobs, options](engine::Repo& repo, const Body& b) -> Result<Json> {
@@ -71,8 +58,6 @@ void install_test_routes(httplib::Server& server, const ServeOptions& options, J
     o.jitter_mm = jmm;
     o.jitter_deg = jdeg;
     o.use_cache = !no_cache;
-    if (record && (jmm > 0 || jdeg > 0))
-      return Error::invalid("recorded results are of the tasks as recorded, not jittered", "untick record, or set the jitter to 0");
     std::string what = "testing " + (skill.empty() ? std::string("every task") : skill + "'s tasks and its callers'");
     SKL_TRY(std::string id, jobs.start("test", what, [options, o, record](Job& job) mutable -> Result<Json> {
       SKL_TRY(engine::Repo r, engine::Repo::open(options.repo_dir, options.op));
@@ -94,7 +79,7 @@ void install_test_routes(httplib::Server& server, const ServeOptions& options, J
                                {"skipped", run.skipped()}, {"known_bad", run.known_bad()}, {"cached", run.cached},
                                {"rollouts", run.rollouts}, {"wall_ms", run.wall_ms}}}};
     }));
-    return Json{{"job", id}, {"events", "/api/jobs/events?job=" + id}};
+    return job_reply(id);
   });
 
   // skl diff --behaviour NAME@FROM NAME@TO: {"name", "from", "to"} (empty: as the diff route).
@@ -122,7 +107,7 @@ void install_test_routes(httplib::Server& server, const ServeOptions& options, J
       return Json{{"from", {{"version", d.from.version}, {"commit", d.from.commit}}},
                   {"to", {{"version", d.to.version}, {"commit", d.to.commit}}}, {"tasks", out}};
     }));
-    return Json{{"job", id}, {"events", "/api/jobs/events?job=" + id}};
+    return job_reply(id);
   });
 
   // A failing task's pictures from the last run: ?task=ID&file=expected.png|actual.png
@@ -130,7 +115,7 @@ void install_test_routes(httplib::Server& server, const ServeOptions& options, J
     auto repo = engine::Repo::open(options.repo_dir, options.op);
     if (!repo) return send_failure(res, repo.error());
     std::string task = req.get_param_value("task"), file = req.get_param_value("file");
-    if (!task_id_ok(task)) return send_error(res, 400, "no task '" + task + "'", "");
+    if (!id_ok(task)) return send_error(res, 400, "no task '" + task + "'", "");
     if (file != "expected.png" && file != "actual.png") return send_error(res, 400, "file is expected.png or actual.png", "");
     std::string dir = repo->workdir() + ".skl/artifacts";
     std::error_code ec;
@@ -152,7 +137,8 @@ void install_test_routes(httplib::Server& server, const ServeOptions& options, J
   });
 
   // skl switch BRANCH: {"branch"}.
-  post("/api/switch", [](engine::Repo& repo, const Body& b) -> Result<Json> {
+  post("/api/switch", [&jobs](engine::Repo& repo, const Body& b) -> Result<Json> {
+    SKL_TRY_STATUS(jobs.idle());
     SKL_TRY(std::string name, b.text("branch", true, 255));
     SKL_TRY_STATUS(engine::check_branch_name(name));
     SKL_TRY(engine::BranchInfo info, engine::switch_branch(repo, name, false));

@@ -277,7 +277,6 @@ TEST_F(WorkbenchTest, TestRunsBehaviourAndBranchesCheckTheirInput) {
   expect("/api/test", R"({"jitter_mm":-1})", 400, "must be from 0");
   expect("/api/test", R"({"jitter_deg":"a lot"})", 400, "is a number");
   expect("/api/test", R"({"skill":"nope"})", 404, "nope");
-  expect("/api/test", R"({"jitter_mm":2,"record":true})", 400, "not jittered");
   expect("/api/behaviour", R"({"name":"nope"})", 404, "nope");
   expect("/api/behaviour", R"({"name":"stack_blocks"})", 400, "no version before");  // proposed only
   expect("/api/switch", R"({"branch":"../x"})", 400, "../x");
@@ -316,6 +315,11 @@ TEST(WorkbenchJobs, OneAtATimeCancelledOnRequest) {
   EXPECT_EQ(first.events[0].data["line"], "began");
   EXPECT_FALSE(first.ended);
   EXPECT_EQ(jobs.status()["running"]["id"], *id);
+  EXPECT_TRUE(jobs.known(*id));
+  EXPECT_FALSE(jobs.known("j99"));
+  auto busy = jobs.idle();  // what undo, switch, abandon and propose ask before changing anything
+  ASSERT_FALSE(busy);
+  EXPECT_EQ(busy.error().kind, ErrorKind::conflict);
   ASSERT_TRUE(jobs.cancel(*id));
   Jobs::Slice end;
   while (!(end = jobs.events(*id, 1, std::chrono::seconds(60))).ended) {
@@ -325,6 +329,7 @@ TEST(WorkbenchJobs, OneAtATimeCancelledOnRequest) {
   EXPECT_EQ(end.events[0].data["error"], "interrupted");
   EXPECT_EQ(jobs.status()["jobs"][0]["state"], "cancelled");
   EXPECT_TRUE(jobs.status()["running"].is_null());
+  EXPECT_TRUE(jobs.idle());
   // Free again: the next job runs and its result is the last event.
   auto third = jobs.start("test", "quick", [](Job&) -> Result<Json> { return Json{{"answer", 42}}; });
   ASSERT_TRUE(third);

@@ -69,6 +69,13 @@ function show(...nodes) {
   if (notice && notice.hash !== location.hash) notice = null;
   main.replaceChildren(...(notice ? [notice.node] : []), ...nodes);
 }
+// Views fetch before they draw, and a later draw (a poll, a job's end, a click) may finish first:
+// each view draws through its own drawer, which draws only if no view started after it.
+let drawSeq = 0;
+function drawer() {
+  const t = ++drawSeq;
+  return (...nodes) => { if (t === drawSeq) show(...nodes); };
+}
 function problem(e) { show(el('p', { class: 'error', id: 'problem' }, String(e.message || e))); }
 function markNav(name) {
   for (const n of ['library', 'sessions', 'tests', 'history'])
@@ -78,6 +85,7 @@ function markNav(name) {
 // ---- Library ----------------------------------------------------------------------------------
 
 async function libraryView() {
+  const draw = drawer();
   markNav('library');
   const lib = await api('/api/library');
   const rows = lib.skills.map(s => el('tr', { 'data-skill': s.name },
@@ -101,7 +109,7 @@ async function libraryView() {
         el('table', {}, el('tr', {}, el('th', {}, 'instruction'), el('th', {}, 'score'), el('th', {}, 'why')), r.tasks.map(hit)));
     } catch (e) { results.replaceChildren(el('p', { class: 'error' }, e.message)); }
   });
-  show(el('h1', {}, 'Library on ' + (lib.branch || 'a detached HEAD')),
+  draw(el('h1', {}, 'Library on ' + (lib.branch || 'a detached HEAD')),
     el('p', { class: 'muted' }, short(lib.head) + ' ' + (lib.head_subject || '')),
     box, results,
     el('table', { id: 'skills' },
@@ -112,6 +120,7 @@ async function libraryView() {
 // ---- Skill ------------------------------------------------------------------------------------
 
 async function skillView(name, version) {
+  const draw = drawer();
   markNav('library');
   const s = await api('/api/skill?name=' + encodeURIComponent(name) + (version ? '&version=' + encodeURIComponent(version) : ''));
   const versions = s.log.map(r => el('tr', {},
@@ -158,7 +167,7 @@ async function skillView(name, version) {
     el('td', {}, t.instruction, t.known_bad ? el('div', { class: 'fail' }, 'KNOWN-BAD: ' + t.known_bad) : null,
       t.checks.length ? el('div', { class: 'muted' }, t.checks.join(' · ')) : null),
     el('td', {}, resultCell(t.last))));
-  show(el('h1', {}, s.name + ' ', el('span', { class: 'badge' }, s.status), ' v' + s.version + ' of ' + s.version_count),
+  draw(el('h1', {}, s.name + ' ', el('span', { class: 'badge' }, s.status), ' v' + s.version + ' of ' + s.version_count),
     el('p', { class: 'muted' }, s.description),
     el('p', {}, 'calls: ' + (s.calls.join(', ') || 'none') + ' · called by: ' + (s.callers.join(', ') || 'none')),
     el('h2', {}, 'Source at ' + short(s.commit)), code(s.source),
@@ -172,9 +181,10 @@ async function skillView(name, version) {
 // ---- Teaching sessions ------------------------------------------------------------------------
 
 async function sessionsView() {
+  const draw = drawer();
   markNav('sessions');
   const [r, lib] = await Promise.all([api('/api/sessions'), api('/api/library')]);
-  show(el('h1', {}, 'Teaching sessions'), newSessionForm(lib),
+  draw(el('h1', {}, 'Teaching sessions'), newSessionForm(lib),
     el('h2', {}, 'Sessions'),
     el('table', { id: 'sessions' },
       el('tr', {}, ['session', 'skill', 'task', 'status', 'turns'].map(h => el('th', {}, h))),
@@ -209,9 +219,10 @@ function newSessionForm(lib) {
         if (!skillName) throw new Error('name the new skill');
         await post('/api/propose', { name: skillName, header: header.value, message: 'propose ' + skillName + ' from the workbench' });
       }
+      const from = location.hash;
       const r = await runJob('/api/teach/start', { skill: skillName, task: task.value, scene: scene.value, seed: Number(seed.value) || 0,
-        candidates: Number(n.value) || 1 }, liveTurn());
-      await showRecorded('#/session/' + r.session.id);
+        candidates: Number(n.value) || 1 }, liveTurn(from));
+      await showRecorded('#/session/' + r.session.id, from);
     } catch (e) { said.textContent = e.message; said.className = 'error'; }
   });
   return el('section', { id: 'new-session' }, el('h2', {}, 'Teach'),
@@ -381,9 +392,10 @@ let busy = null;  // the job running from this page: the page is not redrawn und
 async function runJob(path, body, on) {
   const panel = jobPanel();
   const lines = panel.querySelector('#job-lines');
+  const j = await post(path, body);  // a refusal (409: another job runs) leaves that job's panel alone
   lines.replaceChildren();
-  const j = await post(path, body);
   busy = j.job;
+  document.body.classList.add('busy');
   panel.hidden = false;
   panel.querySelector('#cancel').onclick = async () => {
     try { await post('/api/jobs/cancel', { job: j.job }); } catch (e) { lines.append(el('div', { class: 'error' }, e.message)); }
@@ -391,7 +403,9 @@ async function runJob(path, body, on) {
   return new Promise((resolve, reject) => {
     const es = new EventSource('/api/jobs/events?job=' + encodeURIComponent(j.job));
     const data = ev => JSON.parse(ev.data);
-    const end = () => { es.close(); busy = null; panel.hidden = true; };
+    let done = false;
+    const end = () => { done = true; es.close(); busy = null; document.body.classList.remove('busy'); panel.hidden = true; };
+    const fail = d => reject(new Error(d.error + (d.hint ? ' (' + d.hint + ')' : '')));
     es.addEventListener('progress', ev => {
       const d = data(ev);
       lines.append(el('div', { class: 'progress-line' }, d.line));
@@ -401,11 +415,21 @@ async function runJob(path, body, on) {
     es.addEventListener('prior', ev => { if (on && on.prior) on.prior(data(ev)); });
     es.addEventListener('task', ev => { if (on && on.task) on.task(data(ev)); });
     es.addEventListener('result', ev => { end(); resolve(data(ev)); });
-    es.addEventListener('failure', ev => {
+    es.addEventListener('failure', ev => { end(); fail(data(ev)); });
+    // The stream closed for good without its last event (the job is gone, the server restarted with
+    // another token): ask once for the job's end, else give up rather than wait for ever.
+    es.onerror = async () => {
+      if (done || es.readyState !== EventSource.CLOSED) return;
+      let last = null;
+      try {
+        const all = await api('/api/job?job=' + encodeURIComponent(j.job));
+        if (all.ended) last = all.events[all.events.length - 1];
+      } catch (e) { last = null; }
       end();
-      const d = data(ev);
-      reject(new Error(d.error + (d.hint ? ' (' + d.hint + ')' : '')));
-    });
+      if (last && last.type === 'result') resolve(last.data);
+      else if (last) fail(last.data);
+      else reject(new Error('the job’s progress stopped arriving (is the workbench still running?)'));
+    };
   });
 }
 
@@ -426,6 +450,7 @@ function priorRow(p) {
 }
 
 async function sessionView(id, turnNumber, preview) {
+  const draw = drawer();
   markNav('sessions');
   loadThree();  // while the session is fetched
   const s = await api('/api/session?id=' + encodeURIComponent(id));
@@ -476,7 +501,7 @@ async function sessionView(id, turnNumber, preview) {
     if (open && !preview) parts.splice(3, 0, actions(s, turn, last, said));
     else if (!open) parts.splice(3, 0, el('p', { class: 'muted' }, 'This session is ' + s.status + '; start a new one from the Teaching page.'));
   }
-  show(...parts);
+  draw(...parts);
 }
 
 // The teaching actions of an open session, over the turn shown.
@@ -523,20 +548,23 @@ function actions(s, turn, last, said) {
 async function turnAction(s, body, said) {
   said.textContent = ''; said.className = '';
   body.session = s.id;
-  const r = await runJob('/api/teach/turn', body, liveTurn());
-  showRecorded('#/session/' + r.session.id + '/' + r.session.turns[r.session.turns.length - 1].number);
+  const from = location.hash;
+  const r = await runJob('/api/teach/turn', body, liveTurn(from));
+  await showRecorded('#/session/' + r.session.id + '/' + r.session.turns[r.session.turns.length - 1].number, from);
 }
 
 // After a job: the page at `hash`, drawn once with the repository's new state noted (so the
 // next poll does not draw it again under the user's hands).
-async function showRecorded(hash) {
+async function showRecorded(hash, from) {
+  if (location.hash !== from) return refresh(false);  // the user moved on: their page stays
   if (location.hash !== hash) history.replaceState(null, '', hash);
   await refresh(true);
 }
 
-function liveTurn() {
+// The job's new turn drawn as soon as its rollouts are done, unless the user went to another page.
+function liveTurn(from) {
   return {
-    turn: async d => { await sessionView(d.session, null, d.turn); },
+    turn: async d => { if (location.hash === from) await sessionView(d.session, null, d.turn); },
     prior: p => {
       const t = document.getElementById('prior-table');
       if (t) t.append(priorRow(p));
@@ -566,6 +594,7 @@ async function acceptAction(s, force, said) {
 // ---- Tests ------------------------------------------------------------------------------------
 
 async function testsView() {
+  const draw = drawer();
   markNav('tests');
   const lib = await api('/api/library');
   const scope = el('select', { id: 'test-scope' }, el('option', { value: '' }, 'every task'),
@@ -606,12 +635,11 @@ async function testsView() {
     said.textContent = ''; said.className = '';
     rows.replaceChildren(head());
     bar.value = 0;
-    const seen = new Map();
     try {
       const r = await runJob('/api/test', { skill: scope.value, trials: Number(trials.value) || 1, jitter_mm: Number(jmm.value) || 0,
         jitter_deg: Number(jdeg.value) || 0, no_cache: noCache.checked, record: record.checked }, {
         progress: d => { if (d.total) { bar.max = d.total; bar.value = d.done; } },
-        task: t => { const n = row(t); seen.set(t.task, n); rows.append(n); },
+        task: t => rows.append(row(t)),
       });
       // The final results carry the failing tasks' pictures, drawn after the rollouts.
       rows.replaceChildren(head(), ...r.results.map(row));
@@ -622,7 +650,7 @@ async function testsView() {
       said.className = s.failed + s.flaky + s.errors ? 'fail' : 'pass';
     } catch (e) { said.textContent = e.message; said.className = 'error'; }
   });
-  show(el('h1', {}, 'Tests'),
+  draw(el('h1', {}, 'Tests'),
     el('div', { class: 'controls' }, el('label', {}, 'scope ', scope), el('label', {}, 'trials ', trials),
       el('label', {}, 'jitter ', jmm, ' mm ', jdeg, ' °'), el('label', {}, noCache, ' no cache'), el('label', {}, record, ' record the results'), run),
     bar, said, rows);
@@ -631,6 +659,7 @@ async function testsView() {
 // ---- History ----------------------------------------------------------------------------------
 
 async function historyView() {
+  const draw = drawer();
   markNav('history');
   const [h, br] = await Promise.all([api('/api/history'), api('/api/branches')]);
   const undo = el('button', { class: 'action', id: 'undo', disabled: !h.undo }, h.undo ? 'Undo “' + h.undo.description + '”' : 'Nothing to undo');
@@ -642,7 +671,7 @@ async function historyView() {
       refresh(true);
     } catch (e) { msg.textContent = e.message; msg.className = 'error'; }
   });
-  show(el('h1', {}, 'History of ' + (h.branch || 'HEAD')),
+  draw(el('h1', {}, 'History of ' + (h.branch || 'HEAD')),
     el('table', { id: 'commits' },
       el('tr', {}, ['', 'commit', 'event', 'subject', 'skills', 'trailers', 'when'].map(x => el('th', {}, x))),
       h.commits.map(c => el('tr', { 'data-commit': c.commit },
