@@ -59,6 +59,23 @@ add_subdirectory(cli)
 add_subdirectory(man)
 add_subdirectory(bench)
 
+# The Debian package (docs/INSTALL.md): cpack -G DEB in the build directory. skl and skl-runtime,
+# the man pages and the completion scripts; the libraries they link found by dpkg-shlibdeps, the
+# Python the runtime embeds named here.
+set(CPACK_GENERATOR DEB)
+set(CPACK_PACKAGE_NAME skl)
+set(CPACK_PACKAGE_VENDOR "skl")
+set(CPACK_PACKAGE_CONTACT "skl developers <skl@skl.invalid>")
+set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "git for robot skills: teach, version, test and share a simulated arm's skills")
+set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
+set(CPACK_STRIP_FILES ON)
+set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
+set(CPACK_DEBIAN_PACKAGE_SECTION devel)
+set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
+set(CPACK_DEBIAN_PACKAGE_DEPENDS "python3 (>= 3.11), python3-numpy, python3-scipy, python3-pil, git")
+set(CPACK_DEBIAN_PACKAGE_SUGGESTS "chromium")
+include(CPack)
+
 enable_testing()
 add_subdirectory(tests)
 if(SKL_FUZZ)

@@ -43,6 +43,11 @@ void setup_index(CLI::App& app);
 void setup_fsck(CLI::App& app);
 void setup_import(CLI::App& app);
 void setup_serve(CLI::App& app);
+void setup_completion(CLI::App& app);
+// `skl __complete WORD…`, the completion scripts' helper (main() calls it before parsing, so every
+// word, flags included, is the command line being completed): one candidate per line for the last
+// word; __files__ asks the shell for file names.
+int run_complete(const CLI::App& root, std::vector<std::string> words);
 // skl serve's loop, also `skl demo --serve`'s end: serves the workbench for the repository at DIR
 // until Ctrl-C or SIGTERM (exit 0); 3 when the port is taken.
 int serve_workbench(const std::string& dir, int port, bool open);
@@ -52,7 +57,7 @@ inline void setup_all(CLI::App& app) {
   for (auto* setup : {setup_init, setup_status, setup_propose, setup_teach, setup_session, setup_serve, setup_run, setup_eval, setup_edit, setup_mv, setup_rm, setup_log, setup_show,
                       setup_diff, setup_revert, setup_branch, setup_switch, setup_merge, setup_clone, setup_remote, setup_fetch,
                       setup_pull, setup_push, setup_import, setup_scene, setup_exec, setup_task, setup_test, setup_bisect, setup_search, setup_config, setup_doctor, setup_op,
-                      setup_undo, setup_redo, setup_index, setup_fsck, setup_demo})
+                      setup_undo, setup_redo, setup_index, setup_fsck, setup_demo, setup_completion})
     setup(app);
 }
 

@@ -81,6 +81,11 @@ int main(int argc, char** argv) {
   app.fallthrough();
   app.footer("See 'skl COMMAND --help' or 'man skl-COMMAND' for one command.");
   setup_all(app);
+  if (argc >= 2 && std::string(argv[1]) == "__complete") {
+    int rc = run_complete(app, std::vector<std::string>(argv + 2, argv + argc));
+    std::fflush(stdout);
+    return rc;
+  }
 
   try {
     app.parse(argc, argv);

@@ -30,7 +30,12 @@ fi
 build=${SKL_BUILD_DIR:-build}
 jobs=$(nproc 2>/dev/null || echo 2)
 cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSKL_WERROR=ON >&2
-cmake --build "$build" -j "$jobs" >&2
+if [ "$what" = demo ]; then
+  # The demo needs skl and skl-runtime only: the tests and their tools are left for 'test'.
+  cmake --build "$build" -j "$jobs" --target skl skl-runtime >&2
+else
+  cmake --build "$build" -j "$jobs" >&2
+fi
 
 case "$what" in
   build) echo "built $build/cli/skl" >&2 ;;
