@@ -30,6 +30,8 @@ packages=(
   libcpp-httplib-dev libjs-three libjs-highlight.js chromium chromium-driver
   # tests
   googletest libgtest-dev git lighttpd man-db
+  # the Debian package and its test (cpack -G DEB: dpkg-shlibdeps computes its Depends)
+  dpkg-dev
   # skl test's JUnit output is validated against a schema (xmllint); TAP is parsed with perl's TAP::Parser
   libxml2-utils perl
   # scripts/fuzz.sh and its smoke test: clang 14, libFuzzer and the sanitizer runtimes (Debian keeps
