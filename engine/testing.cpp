@@ -366,11 +366,16 @@ Result<TestRun> run_tests(Repo& repo, const TestOptions& o) {
       for (const auto& [name, src] : sources) in.insert(name);
     run.scope_skills.assign(in.begin(), in.end());
   }
-  // Shards split the id-sorted list round-robin: every task in exactly one shard, whatever N.
+  // Shards balance the recorded durations: every task in exactly one shard, whatever N, and every
+  // machine computes the same split from the same note (shard_plan).
   if (o.shard_count > 1) {
+    std::vector<std::string> ids;
+    for (const TaskEntry* te : scope) ids.push_back(te->task.id);
+    SKL_TRY(auto durations, recorded_durations(repo, run.commit));
+    std::vector<int> plan = shard_plan(ids, durations, o.shard_count);
     std::vector<const TaskEntry*> mine;
     for (size_t i = 0; i < scope.size(); ++i)
-      if (static_cast<int>(i % static_cast<size_t>(o.shard_count)) == o.shard_index - 1) mine.push_back(scope[i]);
+      if (plan[i] == o.shard_index - 1) mine.push_back(scope[i]);
     scope = std::move(mine);
   }
 
@@ -659,8 +664,10 @@ Result<BisectResult> bisect(Repo& repo, const std::string& task, const std::stri
 Status record_results(Repo& repo, const TestRun& run) {
   RepoImpl& r = repo.impl();
   Json tasks = Json::object();
-  for (const auto& t : run.results) tasks[t.task_id] = {{"skill", t.skill}, {"result", to_string(t.outcome)}, {"reason", t.reason},
-                                                        {"passed", t.passed}, {"trials", t.trials}};
+  // "ms": the task's rollout time, what later shards balance on (shard_plan).
+  for (const auto& t : run.results)
+    tasks[t.task_id] = {{"skill", t.skill},   {"result", to_string(t.outcome)}, {"reason", t.reason},
+                        {"passed", t.passed}, {"trials", t.trials},             {"ms", std::llround(t.rollout_ms)}};
   Json note = {{"format_version", 1},
                {"commit", run.commit},
                {"oracle", k_oracle_version},
@@ -694,6 +701,66 @@ Result<std::optional<Json>> recorded_results(Repo& repo, const std::string& rev)
   git_note_free(note);
   SKL_TRY(Json j, format::parse_json(text, "the test note of " + hex.substr(0, 10)));
   return std::optional<Json>{std::move(j)};
+}
+
+Result<std::map<std::string, double>> recorded_durations(Repo& repo, const std::string& commit, int depth) {
+  RepoImpl& r = repo.impl();
+  std::map<std::string, double> out;
+  git::Commit c = git::lookup_commit(r.raw(), *git::parse_oid(commit));
+  for (int i = 0; i < depth && c; ++i) {
+    char hex[GIT_OID_HEXSZ + 1];
+    git_oid_tostr(hex, sizeof hex, git_commit_id(c.get()));
+    SKL_TRY(std::optional<Json> note, recorded_results(repo, hex));
+    if (note && note->contains("tasks") && (*note)["tasks"].is_object()) {
+      bool any = false;
+      for (const auto& [id, t] : (*note)["tasks"].items())
+        if (t.is_object() && t.contains("ms") && t["ms"].is_number() && t["ms"].get<double>() >= 0) {
+          out.emplace(id, t["ms"].get<double>());
+          any = true;
+        }
+      if (any) return out;  // the nearest note that records durations
+    }
+    if (git_commit_parentcount(c.get()) == 0) break;
+    git_commit* parent = nullptr;
+    if (git_commit_parent(&parent, c.get(), 0) != 0) break;
+    c = git::Commit(parent);
+  }
+  return out;
+}
+
+std::vector<int> shard_plan(const std::vector<std::string>& ids, const std::map<std::string, double>& durations, int shards) {
+  std::vector<int> plan(ids.size(), 0);
+  if (shards <= 1) return plan;
+  // A task not timed yet counts as the median of those that were (1 when none was).
+  std::vector<double> known;
+  for (const auto& id : ids)
+    if (auto it = durations.find(id); it != durations.end()) known.push_back(it->second);
+  double fallback = 1;
+  if (!known.empty()) {
+    std::sort(known.begin(), known.end());
+    fallback = std::max(1.0, known[known.size() / 2]);
+  }
+  std::vector<size_t> order(ids.size());
+  for (size_t i = 0; i < ids.size(); ++i) order[i] = i;
+  auto cost = [&](size_t i) {
+    auto it = durations.find(ids[i]);
+    return it == durations.end() ? fallback : std::max(1.0, it->second);
+  };
+  // Longest first, each to the shard with the least so far (the lowest index on a tie): the same
+  // split on every machine, within the longest task of the best.
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+    double ca = cost(a), cb = cost(b);
+    return ca != cb ? ca > cb : ids[a] < ids[b];
+  });
+  std::vector<double> load(static_cast<size_t>(shards), 0);
+  for (size_t i : order) {
+    size_t best = 0;
+    for (size_t k = 1; k < load.size(); ++k)
+      if (load[k] < load[best]) best = k;
+    plan[i] = static_cast<int>(best);
+    load[best] += cost(i);
+  }
+  return plan;
 }
 
 double worst_error_mm(const TaskResult& r) {

@@ -134,6 +134,13 @@ struct BehaviourRow {
 };
 Result<std::vector<BehaviourRow>> behaviour_diff(Repo& repo, const std::string& skill, const std::string& source_a,
                                                  const std::string& source_b, TestOptions base = {});
+// skl test --shard I/N: which shard (0-based) runs each of `ids`, balancing `durations` (ms per
+// task id; a task without one counts as their median): longest first, each to the least-loaded
+// shard. Deterministic: every machine of a sharded run computes the same plan.
+std::vector<int> shard_plan(const std::vector<std::string>& ids, const std::map<std::string, double>& durations, int shards);
+// The tasks' rollout times from the nearest test note on `commit`'s first-parent line (within
+// `depth` commits) that records them; empty when none does.
+Result<std::map<std::string, double>> recorded_durations(Repo& repo, const std::string& commit, int depth = 50);
 // The largest x-y error of any object against the recorded final scene, over a result's trials.
 double worst_error_mm(const TaskResult& r);
 

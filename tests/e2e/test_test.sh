@@ -190,6 +190,21 @@ contains "$OUT" "8 passed, 0 failed"
 equals "$(ls .skl/artifacts | wc -l | tr -d ' ')" "0" "the pictures of failures fixed since are gone"
 NOTE=$(git notes --ref skl-tests show HEAD)
 equals "$(py 'import json,sys; d=json.loads(sys.argv[1]); print(d["summary"]["passed"], len(d["tasks"]))' "$NOTE")" "8 8"
+# The note records each task's rollout time; shards then balance those times, not the count:
+# every task in one shard, and the two shards' recorded times differ by at most the longest task.
+equals "$(py 'import json,sys; t=json.loads(sys.argv[1])["tasks"].values(); print(all(isinstance(x["ms"], int) and x["ms"] > 0 for x in t))' "$NOTE")" "True"
+expect_ok skl test --shard 1/2 --json
+printf '%s\n' "$OUT" >"$SANDBOX/b1.json"
+expect_ok skl test --shard 2/2 --json
+printf '%s\n' "$OUT" >"$SANDBOX/b2.json"
+equals "$(py '
+import json, sys
+ms = {k: v["ms"] for k, v in json.loads(sys.argv[1])["tasks"].items()}
+a = [t["task"] for t in json.load(open(sys.argv[2]))["tasks"]]
+b = [t["task"] for t in json.load(open(sys.argv[3]))["tasks"]]
+covered = sorted(a + b) == sorted(ms) and not set(a) & set(b)
+print(covered, abs(sum(ms[x] for x in a) - sum(ms[x] for x in b)) <= max(ms.values()))' "$NOTE" "$SANDBOX/b1.json" "$SANDBOX/b2.json")" "True True" \
+  "shards by recorded time: a partition, balanced within the longest task"
 # On a detached HEAD, as CI checks out (here the commit before the revert, 3 cm off): failures
 # are recorded too, the note goes on that commit, and no branch moves.
 git checkout -q --detach HEAD~1
