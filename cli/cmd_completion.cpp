@@ -4,6 +4,7 @@
 // reads the values of arguments from the repository: skill names, task ids, saved scene names,
 // session ids, branches and remotes. Nothing is written; outside a repository there are no values.
 #include <algorithm>
+#include <cctype>
 #include <filesystem>
 #include <set>
 

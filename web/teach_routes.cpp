@@ -98,7 +98,7 @@ void install_teach_routes(httplib::Server& server, const ServeOptions& options, 
   // A job with a repository and a teacher of its own, on the job's thread.
   using TeachWork = std::function<Result<Json>(engine::Repo&, Teacher&, Job&)>;
   auto teach_job = [&jobs, options](const std::string& kind, const std::string& what, bool need_llm, int candidates,
-                                              TeachWork work) -> Result<Json> {
+                                    TeachWork work) -> Result<Json> {
     SKL_TRY(std::string id, jobs.start(kind, what, [options, need_llm, candidates, work](Job& job) -> Result<Json> {
       SKL_TRY(engine::Repo repo, engine::Repo::open(options.repo_dir, options.op));
       SKL_TRY(std::unique_ptr<Teacher> t, make_teacher(options, repo, job, need_llm, candidates));

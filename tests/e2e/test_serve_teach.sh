@@ -14,20 +14,11 @@ export XDG_CONFIG_HOME="$SANDBOX/xdg"
 unset SKL_LLM_MODEL SKL_LLM_BASE_URL SKL_LLM_API_KEY OPENAI_API_KEY SKL_EMBED_MODEL SKL_LLM_PROVIDER SKL_LLM_CASSETTE SKL_LLM_TIMEOUT_SEC
 
 /usr/bin/python3 - "$SANDBOX/script.json" <<'PY'
-import json, sys
+import json, os, sys
+sys.path.insert(0, os.path.join(os.environ["SKL_SOURCE_DIR"], "tests", "support"))
+from place_next_to import answer as scripted
 def answer(gap, mark, task):
-    code = f'''def place_next_to(obj, ref, gap={gap}):
-    """Put obj on the right of ref (larger y), leaving `gap` metres between them."""
-    # {mark}
-    p = get_object_pose(ref).position
-    y = p.y + get_object_size(ref)[1] / 2 + gap + get_object_size(obj)[1] / 2
-    put_first_on_second(get_object_pose(obj), Pose(Point3D(p.x, y, 0.1)))
-
-objs = get_objects()
-by = {{o.color: o for o in objs}}
-{task}
-'''
-    return "Here is the code.\n\n```python\n" + code + "```\n"
+    return scripted(task, gap=gap, mark=mark)
 T1 = 'place_next_to(by["red"], by["blue"])'
 T2 = 'place_next_to(by["green"], by["red"])'
 T3 = 'place_next_to(by["blue"], by["green"])'

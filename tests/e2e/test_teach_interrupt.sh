@@ -9,24 +9,13 @@ export XDG_CONFIG_HOME="$SANDBOX/xdg"
 unset SKL_LLM_MODEL SKL_LLM_BASE_URL SKL_LLM_API_KEY OPENAI_API_KEY SKL_EMBED_MODEL SKL_LLM_PROVIDER SKL_LLM_CASSETTE SKL_LLM_TIMEOUT_SEC
 
 /usr/bin/python3 - "$SANDBOX/script.json" <<'PY'
-import json, sys
-def answer(task, spin=False):
-    guard = "    while len(get_objects()) == 2:\n        pass\n" if spin else ""
-    code = f'''def place_next_to(obj, ref, gap=0.01):
-    """Put obj on the right of ref (larger y), leaving `gap` metres between them."""
-{guard}    p = get_object_pose(ref).position
-    y = p.y + get_object_size(ref)[1] / 2 + gap + get_object_size(obj)[1] / 2
-    put_first_on_second(get_object_pose(obj), Pose(Point3D(p.x, y, 0.1)))
-
-objs = get_objects()
-by = {{o.color: o for o in objs}}
-{task}
-'''
-    return "```python\n" + code + "```\n"
+import json, os, sys
+sys.path.insert(0, os.path.join(os.environ["SKL_SOURCE_DIR"], "tests", "support"))
+from place_next_to import answer
 steps = [
   {"match": "Task: put the red block right of the blue block", "content": answer('place_next_to(by["red"], by["blue"])')},
   {"match": "Task: put the green block right of the red block", "content": answer('place_next_to(by["green"], by["red"])')},
-  {"match": "The user's correction: spin", "content": answer('place_next_to(by["green"], by["red"])', spin=True)},
+  {"match": "The user's correction: spin", "content": answer('place_next_to(by["green"], by["red"])', spin=True, prose=False)},
 ]
 json.dump({"steps": steps}, open(sys.argv[1], "w"))
 PY

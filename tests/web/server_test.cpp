@@ -44,6 +44,13 @@ class WorkbenchTest : public skl::testing::RepoTest {
   httplib::Result post(const std::string& path, const std::string& body, httplib::Headers h, const char* type = "application/json") {
     return m_client->Post(path.c_str(), h, body, type);
   }
+  // A POST answered with `status` and a body that says `says`.
+  void expect_post(const char* path, const std::string& body, const httplib::Headers& h, int status, const std::string& says) {
+    auto r = post(path, body, h);
+    ASSERT_TRUE(r) << path;
+    EXPECT_EQ(r->status, status) << path << " " << body << ": " << r->body;
+    EXPECT_NE(r->body.find(says), std::string::npos) << path << " " << body << ": " << r->body;
+  }
   std::vector<std::string> skill_names() {
     std::vector<std::string> names;
     Json lib = get_json("/api/library");
@@ -189,10 +196,7 @@ TEST_F(WorkbenchTest, TeachingRequestsAreCheckedBeforeAnythingRuns) {
   mine.emplace("Origin", origin());
   Json before = get_json("/api/state");
   auto expect = [&](const char* path, const std::string& body, int status, const std::string& says) {
-    auto r = post(path, body, mine);
-    ASSERT_TRUE(r) << path;
-    EXPECT_EQ(r->status, status) << path << " " << body << ": " << r->body;
-    EXPECT_NE(r->body.find(says), std::string::npos) << path << " " << body << ": " << r->body;
+    expect_post(path, body, mine, status, says);
   };
   expect("/api/teach/start", "not json", 400, "the request");
   expect("/api/teach/start", "[1]", 400, "a JSON object");
@@ -268,10 +272,7 @@ TEST_F(WorkbenchTest, TestRunsBehaviourAndBranchesCheckTheirInput) {
   mine.emplace("Origin", origin());
   Json before = get_json("/api/state");
   auto expect = [&](const char* path, const std::string& body, int status, const std::string& says) {
-    auto r = post(path, body, mine);
-    ASSERT_TRUE(r) << path;
-    EXPECT_EQ(r->status, status) << path << " " << body << ": " << r->body;
-    EXPECT_NE(r->body.find(says), std::string::npos) << path << " " << body << ": " << r->body;
+    expect_post(path, body, mine, status, says);
   };
   expect("/api/test", R"({"trials":0})", 400, "must be from 1 to 100");
   expect("/api/test", R"({"jitter_mm":-1})", 400, "must be from 0");

@@ -50,6 +50,18 @@ def frames(b):
     return b.wait("the 3D playback", lambda: int(b.attr("#viewer", "data-frames") or 0))
 
 
+def new_session(b, task, scene, seed=None):
+    """Starts a session from the Teaching page's form and waits for its first turn."""
+    b.click("#nav-sessions")
+    b.wait_css("#new-start")
+    b.type("#new-task", task)
+    b.type("#new-scene", scene)
+    if seed is not None:
+        b.type("#new-seed", str(seed))
+    b.click("#new-start")
+    turn_shown(b, 1)
+
+
 def timeline(b):
     return b.script("return [...document.querySelectorAll('#timeline button')].map(x => x.textContent);")
 
@@ -62,13 +74,7 @@ def main(b):
     check("token=" not in b.script("return location.href;"), "the token stays in the address bar")
 
     step("start a session from the form")
-    b.click("#nav-sessions")
-    b.wait_css("#new-start")
-    b.type("#new-task", "put the red block right of the blue block")
-    b.type("#new-scene", "1 red block, 1 blue block")
-    b.type("#new-seed", "1")
-    b.click("#new-start")
-    turn_shown(b, 1)
+    new_session(b, "put the red block right of the blue block", "1 red block, 1 blue block", seed=1)
     check(frames(b) > 10, "the first turn plays back in 3D")
     check("moved red block" in b.text("#account"), "the account says what moved: " + b.text("#account"))
     session = b.script("return location.hash.split('/')[2];")
@@ -118,12 +124,7 @@ def main(b):
     shot(b, "teach-history")
 
     step("a second task whose first attempt breaks the first: accept refused, naming it")
-    b.click("#nav-sessions")
-    b.wait_css("#new-start")
-    b.type("#new-task", "put the green block right of the red block")
-    b.type("#new-scene", "1 red block, 1 blue block, 1 green block")
-    b.click("#new-start")
-    turn_shown(b, 1)
+    new_session(b, "put the green block right of the red block", "1 red block, 1 blue block, 1 green block")
     b.click("#do-accept")
     b.wait_css("#refused")
     refused = b.text("#action-result")
@@ -168,12 +169,7 @@ def main(b):
     check("cand-2" in git("show", "HEAD:skills/place_next_to.py"), "the picked candidate is what was accepted")
 
     step("a third task, accepted past the earlier tasks it breaks (forced, recorded)")
-    b.click("#nav-sessions")
-    b.wait_css("#new-start")
-    b.type("#new-task", "put the blue block right of the green block")
-    b.type("#new-scene", "1 red block, 1 blue block, 1 green block")
-    b.click("#new-start")
-    turn_shown(b, 1)
+    new_session(b, "put the blue block right of the green block", "1 red block, 1 blue block, 1 green block")
     b.click("#force")
     b.click("#do-accept")
     b.wait_css("#accepted")
@@ -211,12 +207,7 @@ def main(b):
     shot(b, "behaviour")
 
     step("a fourth session, abandoned from the page")
-    b.click("#nav-sessions")
-    b.wait_css("#new-start")
-    b.type("#new-task", "put the red block right of the green block")
-    b.type("#new-scene", "1 red block, 1 green block")
-    b.click("#new-start")
-    turn_shown(b, 1)
+    new_session(b, "put the red block right of the green block", "1 red block, 1 green block")
     tip = git("rev-parse", "HEAD")
     b.type("#say", "not today")
     b.click("#do-abandon")
